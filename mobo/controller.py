@@ -1,0 +1,114 @@
+"""The controller API: :class:`RobotSpec`, :class:`Observation`, :class:`Command`, :class:`Controller`.
+
+Everything here is in SI units: metres, seconds, radians, robot frame (x forward, y left).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mobo.exceptions import ConfigError
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(name, f"must be a number, got {value!r}") from e
+    if not math.isfinite(x):
+        raise ConfigError(name, f"must be finite, got {value!r}")
+    if x < 0 or (x == 0 and not allow_zero):
+        raise ConfigError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Kinematic limits of a differential-drive-like robot seen as a disc.
+
+    Args:
+        radius: disc radius [m].
+        v_max: largest forward speed [m/s] (speeds are in [0, v_max]).
+        omega_max: largest turn rate magnitude [rad/s].
+        accel_max: linear acceleration limit [m/s^2] (dynamic window).
+        alpha_max: angular acceleration limit [rad/s^2] (dynamic window).
+        period: control period T [s].
+        brake_max: braking deceleration used for admissibility [m/s^2];
+            ``None`` means ``accel_max``.
+    """
+
+    radius: float
+    v_max: float
+    omega_max: float
+    accel_max: float
+    alpha_max: float
+    period: float = 0.05
+    brake_max: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        if self.brake_max is not None:
+            object.__setattr__(self, "brake_max", _positive("brake_max", self.brake_max))
+
+    @property
+    def a_brake(self) -> float:
+        """Braking deceleration for the admissibility test [m/s^2]."""
+        return self.brake_max if self.brake_max is not None else self.accel_max
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller sees in one cycle, in the robot frame.
+
+    Args:
+        points: obstacle points, shape (M, 2) [m]; M = 0 is free space. Non-finite
+            rows are dropped by the controller (and counted in the diagnostics).
+        goal: goal position (2,) [m] in the robot frame.
+        v: current forward speed [m/s].
+        omega: current turn rate [rad/s].
+    """
+
+    points: Any
+    goal: Any
+    v: float = 0.0
+    omega: float = 0.0
+
+
+@dataclass(frozen=True)
+class Command:
+    """The controller's decision for one cycle.
+
+    Attributes:
+        v: commanded forward speed [m/s], always finite and in [0, v_max].
+        omega: commanded turn rate [rad/s], always finite and in [-omega_max, omega_max].
+        weights: realised weight of each behaviour (name -> weight).
+        scores: exact behaviour values of the chosen command (name -> [0, 1]).
+        status: ``"ok"``, ``"satisficed"``, ``"arrived"``, ``"blocked"``, ``"fallback"``,
+            ``"late"``, ``"failed"`` (see docs/formulation.md).
+        solve_time: wall time spent in ``step`` [s].
+        diagnostics: extra information (dropped points, iterations, back end, ...).
+    """
+
+    v: float
+    omega: float
+    weights: dict[str, float] = field(default_factory=dict)
+    scores: dict[str, float] = field(default_factory=dict)
+    status: str = "ok"
+    solve_time: float = 0.0
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+
+
+def as_points(points: Any) -> tuple[np.ndarray, int]:
+    """Validate obstacle points: return the finite (M, 2) float array and the dropped count."""
+    arr = np.asarray(points, dtype=float) if points is not None else np.zeros((0, 2))
+    if arr.size == 0:
+        return np.zeros((0, 2)), 0
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ConfigError("points", f"must have shape (M, 2), got {arr.shape}")
+    ok = np.isfinite(arr).all(axis=1)
+    return np.ascontiguousarray(arr[ok]), int((~ok).sum())
