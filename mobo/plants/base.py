@@ -8,17 +8,28 @@ periods it reads ``pose()``, ``velocity()`` and ``sensor_pose()``.
 
 from __future__ import annotations
 
+import difflib
+import inspect
+import math
 from typing import Protocol, runtime_checkable
 
 import pymunk
 
 from mobo.controller import RobotSpec
+from mobo.exceptions import ConfigError
 from mobo.registry import Registry
 
 #: pymunk collision_type of every robot shape (cylinder disc, snake links).
 COLLISION_ROBOT = 1
 #: pymunk collision_type of every obstacle shape (static or moving).
 COLLISION_OBSTACLE = 2
+
+#: ShapeFilter category bit carried by every robot shape. Obstacles keep pymunk's
+#: default filter (every category), so queries with :data:`OBSTACLE_QUERY` see
+#: obstacles and never the robot's own body.
+ROBOT_CATEGORY = 0b1
+#: Query filter that skips robot shapes (for sensors and clearance queries).
+OBSTACLE_QUERY = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ ROBOT_CATEGORY)
 
 
 @runtime_checkable
@@ -33,13 +44,13 @@ class Plant(Protocol):
         """Set the commanded forward speed [m/s] and turn rate [rad/s]."""
 
     def substep(self, dt: float) -> None:
-        """Apply actuator/friction forces for one physics substep of ``dt`` [s] (before space.step)."""
+        """Apply actuator/friction forces for one substep of ``dt`` [s] (before space.step)."""
 
     def pose(self) -> tuple[float, float, float]:
         """Pose (x [m], y [m], heading [rad]) of the controller's reference frame."""
 
     def velocity(self) -> tuple[float, float]:
-        """Measured (v [m/s], omega [rad/s]) of the reference frame (gait-averaged for the snake)."""
+        """Measured (v [m/s], omega [rad/s]) of the reference frame (gait-averaged: snake)."""
 
     def sensor_pose(self) -> tuple[float, float, float]:
         """Pose of the sensor (the head for the snake) in the world frame."""
@@ -48,8 +59,50 @@ class Plant(Protocol):
         """Polylines/polygons of the robot body in the world frame, for figures."""
 
     def clearance(self) -> float:
-        """Smallest distance [m] between the robot body and any obstacle shape (negative if overlapping)."""
+        """Smallest distance [m] from the robot body to any obstacle (negative if overlapping)."""
 
 
 #: Registry of plant factories: ``PLANTS.get("cylinder")(space, pose, **params) -> Plant``.
 PLANTS: Registry = Registry("plant")
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle [rad] to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def robot_filter(group: int = 0) -> pymunk.ShapeFilter:
+    """Return a robot shape filter: category :data:`ROBOT_CATEGORY`, optional no-collide group."""
+    return pymunk.ShapeFilter(group=group, categories=ROBOT_CATEGORY)
+
+
+def nearest_obstacle(space: pymunk.Space, point: tuple[float, float], max_distance: float) -> float:
+    """Distance [m] from ``point`` to the nearest obstacle surface (negative inside one).
+
+    Only shapes of collision type :data:`COLLISION_OBSTACLE` outside the robot
+    category count; ``inf`` when none is within ``max_distance``.
+    """
+    hit = space.point_query_nearest(point, max_distance, OBSTACLE_QUERY)
+    if hit is None:
+        return math.inf
+    if hit.shape is not None and hit.shape.collision_type == COLLISION_OBSTACLE:
+        return float(hit.distance)
+    # Something else (another robot, a sensor shape) is nearest: fall back to a full query.
+    best = math.inf
+    for q in space.point_query(point, max_distance, OBSTACLE_QUERY):
+        if q.shape is not None and q.shape.collision_type == COLLISION_OBSTACLE:
+            best = min(best, float(q.distance))
+    return best
+
+
+def check_params(kind: str, cls: type, params: dict) -> None:
+    """Raise :class:`ConfigError` (with "did you mean") for a keyword ``cls`` does not take."""
+    sig = inspect.signature(cls.__init__)
+    names = [n for n, p in sig.parameters.items()
+             if p.kind is inspect.Parameter.KEYWORD_ONLY or n not in ("self", "space", "pose")]
+    names = [n for n in names if n not in ("self", "space", "pose")]
+    for key in params:
+        if key not in names:
+            close = difflib.get_close_matches(key, names, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(key, f"unknown {kind} parameter (known: {', '.join(names)}){hint}")
