@@ -39,6 +39,7 @@ class RobotSpec:
         period: control period T [s].
         brake_max: braking deceleration used for admissibility [m/s^2];
             ``None`` means ``accel_max``.
+
     """
 
     radius: float
@@ -71,6 +72,7 @@ class Observation:
         goal: goal position (2,) [m] in the robot frame.
         v: current forward speed [m/s].
         omega: current turn rate [rad/s].
+
     """
 
     points: Any
@@ -92,6 +94,7 @@ class Command:
             ``"late"``, ``"failed"`` (see docs/formulation.md).
         solve_time: wall time spent in ``step`` [s].
         diagnostics: extra information (dropped points, iterations, back end, ...).
+
     """
 
     v: float
@@ -112,3 +115,206 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
         raise ConfigError("points", f"must have shape (M, 2), got {arr.shape}")
     ok = np.isfinite(arr).all(axis=1)
     return np.ascontiguousarray(arr[ok]), int((~ok).sum())
+
+
+#: Statuses a command can carry (see docs/formulation.md, section 7).
+STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "failed")
+
+
+class Controller:
+    """Multi-objective behaviour-fusion controller: one :meth:`step` per control period.
+
+    Args:
+        robot: the robot's limits.
+        method: decision method name: ``"weighted"``, ``"hierarchical"``, ``"goal"``,
+            ``"iwgp"`` (or any name registered in :data:`mobo.methods.METHODS`).
+        solver: back end name: ``"ipopt"`` (default), ``"grid"``, or any registered in
+            :data:`mobo.backends.BACKENDS`.
+        behaviours: behaviour instances (default: the paper's forward, heading, clearance).
+        sensing_range: clearance range L [m] (default 0.8, the paper's infrared range).
+        max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
+        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (5, 7)).
+        grid_shape: (nv, nw) of the dense grid back end (default (21, 31)).
+        arrive_radius: goal distance [m] below which the controller stops with status
+            ``"arrived"`` (default 0.05).
+        method_options: keyword arguments of the method (e.g. ``tolerance`` for
+            ``hierarchical``, ``satisfice`` for ``iwgp``).
+        solver_options: options passed through to the back end (e.g. IPOPT options).
+
+    Raises:
+        UnknownNameError: an unknown method or solver name (with "did you mean").
+        MissingDependency: a known back end whose optional package is missing.
+    """
+
+    def __init__(
+        self,
+        robot: RobotSpec,
+        method: str = "iwgp",
+        solver: str = "ipopt",
+        *,
+        behaviours: list[Any] | None = None,
+        sensing_range: float = 0.8,
+        max_points: int = 64,
+        warm_grid: tuple[int, int] = (5, 7),
+        grid_shape: tuple[int, int] = (21, 31),
+        arrive_radius: float = 0.05,
+        method_options: dict[str, Any] | None = None,
+        solver_options: dict[str, Any] | None = None,
+    ) -> None:
+        from mobo.backends import BACKENDS, BackendConfig
+        from mobo.behaviours import default_behaviours
+        from mobo.methods import METHODS
+
+        if not isinstance(robot, RobotSpec):
+            raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
+        self.robot = robot
+        self.sensing_range = _positive("sensing_range", sensing_range)
+        self.arrive_radius = _positive("arrive_radius", arrive_radius, allow_zero=True)
+        if int(max_points) < 1:
+            raise ConfigError("max_points", f"must be >= 1, got {max_points}")
+        for name, shape in (("warm_grid", warm_grid), ("grid_shape", grid_shape)):
+            if len(shape) != 2 or min(int(shape[0]), int(shape[1])) < 2:
+                raise ConfigError(name, f"must be two integers >= 2, got {shape}")
+        self.behaviours = list(behaviours) if behaviours is not None else default_behaviours()
+        names = [b.name for b in self.behaviours]
+        if len(set(names)) != len(names):
+            raise ConfigError("behaviours", f"names must be unique, got {names}")
+        self.method_name = method
+        self.method = METHODS.get(method)(self.behaviours, **(method_options or {}))
+        self.solver_name = solver
+        factory = BACKENDS.get(solver)
+        self.warm_grid = (int(warm_grid[0]), int(warm_grid[1]))
+        self.config = BackendConfig(
+            robot, self.method, self.sensing_range, int(max_points),
+            (int(grid_shape[0]), int(grid_shape[1])), dict(solver_options or {}),
+        )
+        self.backend = factory(self.config)
+        self._fallback = BACKENDS.get("grid")(self.config) if solver != "grid" else self.backend
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new episode: forget the previous command and warm starts."""
+        self._prev = (0.0, 0.0)
+        self.backend.reset()
+
+    # ------------------------------------------------------------------------------------------
+    def _situation(self, obs: Observation) -> tuple[Any, int]:
+        from mobo.situation import Situation
+
+        pts, dropped = as_points(obs.points)
+        goal = np.asarray(obs.goal, dtype=float).reshape(-1)
+        if goal.shape != (2,) or not np.isfinite(goal).all():
+            raise ConfigError("goal", f"must be 2 finite numbers [m], got {obs.goal!r}")
+        for name in ("v", "omega"):
+            val = getattr(obs, name)
+            if not isinstance(val, (int, float, np.floating, np.integer)) or not math.isfinite(val):
+                raise ConfigError(name, f"must be a finite number, got {val!r}")
+        s = Situation(pts, goal, float(obs.v), float(obs.omega), self._prev[0], self._prev[1],
+                      self.robot, self.sensing_range)
+        return s, dropped
+
+    def _blocked(self, s: Any, window: Any) -> tuple[float, float]:
+        """Decelerate as hard as allowed and turn toward the freest direction."""
+        from mobo.geometry import arc_distance
+
+        spec = self.robot
+        omegas = np.linspace(-spec.omega_max, spec.omega_max, 31)
+        probe = max(0.05 * spec.v_max, 1e-3)
+        free = arc_distance(np.full_like(omegas, probe), omegas, s.points, spec.radius,
+                            self.sensing_range)
+        best = omegas[np.lexsort((np.abs(omegas), -np.round(free, 6)))[0]]
+        return window.v_lo, float(np.clip(best, window.w_lo, window.w_hi))
+
+    def step(self, obs: Observation) -> Command:
+        """Decide the command for one control period.
+
+        Args:
+            obs: obstacle points, goal and measured velocity in the robot frame [m, m/s, rad/s].
+
+        Returns:
+            The command; always finite and inside the limits. Solver failures never
+            raise: the grid result is used with status ``"fallback"``.
+
+        Raises:
+            ConfigError: the observation is malformed (non-finite goal or velocity, wrong shape).
+        """
+        import time
+
+        from mobo.backends.base import Problem, exact_select
+        from mobo.window import Window
+
+        t0 = time.perf_counter()
+        s, dropped = self._situation(obs)
+        spec = self.robot
+        window = Window.around(spec, s.v, s.omega)
+        diag: dict[str, Any] = {"dropped_points": dropped, "points": int(s.points.shape[0]),
+                                "solver": self.solver_name}
+        if s.goal_distance <= self.arrive_radius:
+            v, w = window.clip(0.0, 0.0)
+            return self._finish(s, v, w, "arrived", t0, diag)
+        # exact coarse grid: warm start, admissibility check and the NLP's safeguard
+        vg, wg = window.grid(*self.warm_grid)
+        pv, pw = window.clip(*self._prev)
+        vg, wg = np.append(vg, pv), np.append(wg, pw)
+        i0, cands, scores, ok = exact_select(self.method, s, vg, wg)
+        if i0 < 0:
+            v, w = self._blocked(s, window)
+            return self._finish(s, v, w, "blocked", t0, diag)
+        if self.method.keeps_previous(scores[-1], bool(ok[-1])):
+            return self._finish(s, pv, pw, "satisficed", t0, diag)
+        warm = (float(vg[i0]), float(wg[i0]))
+        status = "ok"
+        try:
+            res = self.backend.solve(Problem(s, window, warm))
+        except Exception as e:  # noqa: BLE001 - a back end must never break step()
+            from mobo.backends.base import BackendResult
+
+            res = BackendResult(False, status=f"error: {type(e).__name__}: {e}")
+        diag.update(iterations=res.iterations, backend_status=res.status,
+                    backend_time=res.time)
+        cand = None
+        if res.found and math.isfinite(res.v) and math.isfinite(res.omega):
+            cand = window.clip(res.v, res.omega)
+        if cand is not None and self.solver_name != "grid":
+            # exact safeguard: keep the better of the NLP command and the best coarse candidate
+            j, _, _, _ = exact_select(self.method, s, np.array([cand[0], warm[0]]),
+                                      np.array([cand[1], warm[1]]))
+            diag["nlp_accepted"] = j == 0
+            if j < 0:
+                cand = None
+            elif j == 1:
+                cand = warm
+        if cand is None:
+            fb = self._fallback.solve(Problem(s, window, warm)) if self._fallback is not \
+                self.backend else None
+            if fb is not None and fb.found:
+                cand, status = (fb.v, fb.omega), "fallback"
+            else:
+                cand, status = warm, "fallback"
+        return self._finish(s, cand[0], cand[1], status, t0, diag)
+
+    def _finish(self, s: Any, v: float, w: float, status: str, t0: float,
+                diag: dict[str, Any]) -> Command:
+        import time
+
+        from mobo.backends.base import score
+        from mobo.situation import Candidates
+
+        spec = self.robot
+        if not (math.isfinite(v) and math.isfinite(w)):
+            v, w, status = 0.0, 0.0, "failed"
+        v = float(min(max(v, 0.0), spec.v_max))
+        w = float(min(max(w, -spec.omega_max), spec.omega_max))
+        c = Candidates([v], [w], s)
+        sc = score(self.behaviours, c)[0]
+        if status == "ok" and self.method_name == "iwgp" and getattr(self.method, "satisfice",
+                                                                     False):
+            if bool((sc >= self.method.g - 1e-9).all()):
+                status = "satisficed"
+        wts = self.method.weights(sc, s)
+        names = [b.name for b in self.behaviours]
+        self._prev = (v, w)
+        diag["free_distance"] = float(c.distance[0])
+        return Command(v, w, dict(zip(names, map(float, wts), strict=True)),
+                       dict(zip(names, map(float, sc), strict=True)), status,
+                       time.perf_counter() - t0, diag)

@@ -48,6 +48,7 @@ class Registry(Generic[T]):
         Raises:
             MissingDependency: a known entry whose optional package is missing.
             UnknownNameError: anything else (``SolverNotFound`` for solvers).
+
         """
         if name in self._items:
             return self._items[name]

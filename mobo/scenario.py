@@ -566,7 +566,8 @@ class CaveGenerator:
 
     Cells start as wall with probability ``fill``; each iteration a cell becomes wall when at
     least ``birth`` of its 8 neighbours are walls and stays wall when at least ``survive`` are
-    (cells outside the region count as walls). Cells near the start and goal are carved open,
+    (cells outside the region count as walls). Cells near the start and goal are carved open
+    (the border ring, if any, is kept),
     the start and goal must be 4-connected through open cells (else the map is redrawn, up to
     ``max_tries`` times, then an L-shaped passage is carved), and with ``fill_pockets`` open
     cells not connected to the start are filled.
@@ -665,10 +666,10 @@ class CaveGenerator:
                 n = sum(padded[1 + di:1 + di + ny, 1 + dj:1 + dj + nx]
                         for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0))
                 wall = np.where(wall, n >= self.survive, n >= self.birth)
+            wall &= ~carve
             if self.border:
                 wall[0, :] = wall[-1, :] = True
                 wall[:, 0] = wall[:, -1] = True
-            wall &= ~carve
             if s_cell is None or g_cell is None or self._component(~wall, s_cell)[g_cell]:
                 break
         else:  # carve an L-shaped passage start -> goal
@@ -931,6 +932,11 @@ class _Reader:
         self.known.append(key)
         if key not in self.data:
             if default is _REQUIRED:
+                # a misspelt required key reads better as "unknown key ... did you mean"
+                close = difflib.get_close_matches(key, [str(k) for k in self.data], n=1)
+                if close:
+                    raise self._error(close[0], f"unknown key {close[0]!r}; did you mean {key!r}?"
+                                                f" (missing required key {key!r}: {what})")
                 raise self._error(key, f"missing required key {key!r} ({what})")
             return default
         return self.data[key]

@@ -1,0 +1,14 @@
+"""Behaviours: the paper's three built in, and the contract for adding more."""
+
+from mobo.behaviours.base import Behaviour
+from mobo.behaviours.clearance import Clearance
+from mobo.behaviours.forward import Forward
+from mobo.behaviours.heading import Heading
+
+
+def default_behaviours() -> list[Behaviour]:
+    """The paper's three behaviours with their default intervals and weights."""
+    return [Forward(), Heading(), Clearance()]
+
+
+__all__ = ["Behaviour", "Clearance", "Forward", "Heading", "default_behaviours"]

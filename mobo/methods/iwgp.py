@@ -1,0 +1,168 @@
+"""Interval-weighted goal programming, robust (min-max) form (formulation eq. M4).
+
+The weights are decision variables in the polytope
+W = {w : lo_i <= w_i <= hi_i, sum_i w_i = 1} (paper: [0, 0.1] x [0, 0.4] x [0, 1]).
+The literal max over (u, w) of sum_i w_i b_i(u) is degenerate (see
+docs/formulation.md, section 4.4), so the reference formulation chooses u to be
+satisfactory under every admissible weighting:
+
+    min_u  max_{w in W}  sum_i w_i d_i(u),   d_i(u) = max(0, g_i - b_i(u)),
+
+written as one NLP through the LP dual of the inner maximisation:
+
+    min  mu + sum_i hi_i a_i - sum_i lo_i c_i
+    s.t. mu + a_i - c_i >= d_i,  d_i + b_i(u) >= g_i,  a, c, d >= 0.
+
+Satisficing: where every aspiration level can be met (optimal value 0) the
+method returns the satisfactory command nearest the previous command (a second
+NLP), the paper's "most satisfactory, not optimal" rule.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from mobo.behaviours.base import Behaviour
+from mobo.exceptions import ConfigError
+from mobo.methods.base import METHODS, Method, NLPResult, Program, Run
+from mobo.situation import Candidates, Situation, SymbolicCandidate
+
+#: Below this worst-case deviation every aspiration counts as met.
+SATISFIED_TOL = 1e-6
+
+
+def worst_case_weights(keys: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Maximiser of sum_i w_i keys_i over W = {lo <= w <= hi, sum w = 1} (greedy water-filling).
+
+    Ties (equal keys) share their mass in proportion to their free capacity, so
+    the result is unique and symmetric.
+
+    Args:
+        keys: (n,) values to weight.
+        lo: lower weight bounds (n,).
+        hi: upper weight bounds (n,).
+
+    Returns:
+        Weights (n,) in W.
+
+    """
+    w = lo.astype(float).copy()
+    rem = 1.0 - w.sum()
+    cap = hi - lo
+    for val in np.unique(np.round(keys, 12))[::-1]:
+        if rem <= 1e-15:
+            break
+        grp = np.flatnonzero(np.round(keys, 12) == val)
+        c = cap[grp].sum()
+        if c <= 0:
+            continue
+        take = min(rem, c)
+        w[grp] += take * cap[grp] / c
+        rem -= take
+    return w
+
+
+def worst_case_value(d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """max_{w in W} sum_i w_i d_i for each row of d (K, n), vectorised."""
+    order = np.argsort(-d, axis=1)
+    ds = np.take_along_axis(d, order, axis=1)
+    cap = (hi - lo)[order]
+    rem = 1.0 - lo.sum()
+    before = np.cumsum(cap, axis=1) - cap
+    alloc = np.clip(rem - before, 0.0, cap)
+    return d @ lo + (alloc * ds).sum(axis=1)
+
+
+class IWGP(Method):
+    """Robust interval-weighted goal programming with the satisficing rule.
+
+    Args:
+        behaviours: behaviours with their weight intervals and aspiration levels.
+        satisfice: apply the satisficing rule (default True).
+
+    """
+
+    name = "iwgp"
+
+    def __init__(self, behaviours: Sequence[Behaviour], satisfice: bool = True) -> None:
+        super().__init__(behaviours)
+        if self.lo.sum() > 1 + 1e-12 or self.hi.sum() < 1 - 1e-12:
+            raise ConfigError("intervals", "the weight polytope is empty: need sum(lo) <= 1 <= sum(hi)")
+        self.satisfice = bool(satisfice)
+
+    def key(self) -> tuple[Any, ...]:
+        """Include the satisficing flag."""
+        return super().key() + (self.satisfice,)
+
+    def deviations(self, scores: np.ndarray) -> np.ndarray:
+        """d_i = max(0, g_i - b_i), shape (K, n)."""
+        return np.maximum(0.0, self.g - scores)
+
+    def loss(self, scores: np.ndarray) -> np.ndarray:
+        """Worst-case weighted deviation over W (K,)."""
+        return worst_case_value(self.deviations(scores), self.lo, self.hi)
+
+    def select(self, scores: np.ndarray, ok: np.ndarray, cands: Candidates) -> int:
+        """Min worst case; among satisfactory commands (loss 0) the nearest previous one."""
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return -1
+        loss = self.loss(scores[idx])
+        if self.satisfice:
+            loss = np.where(loss <= SATISFIED_TOL, 0.0, loss)
+        order = np.lexsort((self.tiebreak(scores, cands)[idx], np.round(loss, 12)))
+        return int(idx[order[0]])
+
+    def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
+        """The previous command is the nearest satisfactory one if it meets every aspiration."""
+        return self.satisfice and admissible_prev and bool((scores_prev >= self.g).all())
+
+    def weights(self, scores: np.ndarray, situation: Situation) -> np.ndarray:
+        """The maximising weighting at the command; ties broken by the largest shortfall 1 - b."""
+        d = self.deviations(scores[None])[0]
+        keys = d + 1e-6 * (1.0 - scores)
+        return worst_case_weights(keys, self.lo, self.hi)
+
+    def programs(self, b: list[Any], sym: SymbolicCandidate) -> dict[str, Program]:
+        """``minmax`` (the LP-dual epigraph) and ``satisfice`` (nearest previous command)."""
+        n = self.n
+        mu = ca.SX.sym("mu")
+        a = ca.SX.sym("a", n)
+        c = ca.SX.sym("c", n)
+        d = ca.SX.sym("d", n)
+        x = ca.vertcat(mu, a, c, d)
+        f = mu + ca.dot(ca.DM(self.hi), a) - ca.dot(ca.DM(self.lo), c)
+        g = [mu + a[i] - c[i] - d[i] for i in range(n)] + [d[i] + b[i] for i in range(n)]
+
+        def x0(s: np.ndarray) -> np.ndarray:
+            dev = np.maximum(0.0, self.g - s)
+            m = float(np.max(dev)) if dev.size else 0.0
+            return np.concatenate([[m], np.zeros(n), m - dev, dev])
+
+        minmax = Program(
+            f=f, x=x,
+            lbx=[-ca.inf] + [0.0] * (3 * n), ubx=[ca.inf] * (1 + 3 * n),
+            g=g, lbg=[0.0] * n + list(self.g), ubg=[ca.inf] * (2 * n), x0=x0,
+        )
+        spec = sym.spec
+        near = (((sym.v - sym.params["prev.v"]) / spec.v_max) ** 2
+                + ((sym.omega - sym.params["prev.omega"]) / spec.omega_max) ** 2)
+        return {"minmax": minmax, "satisfice": Program(
+            f=near, g=list(b), lbg=list(self.g), ubg=[ca.inf] * n,
+        )}
+
+    def solve(self, run: Run, warm: tuple[float, float], situation: Situation) -> NLPResult:
+        """Min-max first; if every aspiration can be met, the satisfactory command nearest u_prev."""
+        res = run("minmax", warm, None)
+        if self.satisfice and res.success and res.f <= SATISFIED_TOL:
+            res2 = run("satisfice", (res.v, res.omega), None)
+            if res2.success:
+                return res2
+        return res
+
+
+METHODS.add("iwgp", IWGP)

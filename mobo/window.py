@@ -1,0 +1,55 @@
+"""The dynamic window and the admissibility test (docs/formulation.md, section 3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobo.controller import RobotSpec
+from mobo.situation import Candidates
+
+
+@dataclass(frozen=True)
+class Window:
+    """Commands reachable within one period: v in [v_lo, v_hi], omega in [w_lo, w_hi]."""
+
+    v_lo: float
+    v_hi: float
+    w_lo: float
+    w_hi: float
+
+    @classmethod
+    def around(cls, spec: RobotSpec, v: float, omega: float) -> Window:
+        """The window around the measured (v [m/s], omega [rad/s]), inside the absolute limits."""
+        dv = spec.accel_max * spec.period
+        dw = spec.alpha_max * spec.period
+        v = float(np.clip(v, 0.0, spec.v_max))
+        omega = float(np.clip(omega, -spec.omega_max, spec.omega_max))
+        return cls(
+            max(0.0, v - dv), min(spec.v_max, v + dv),
+            max(-spec.omega_max, omega - dw), min(spec.omega_max, omega + dw),
+        )
+
+    def clip(self, v: float, omega: float) -> tuple[float, float]:
+        """Project a command into the window."""
+        return (float(np.clip(v, self.v_lo, self.v_hi)), float(np.clip(omega, self.w_lo, self.w_hi)))
+
+    def grid(self, nv: int, nw: int) -> tuple[np.ndarray, np.ndarray]:
+        """A regular nv x nw grid over the window, flattened (K = nv * nw)."""
+        vv, ww = np.meshgrid(
+            np.linspace(self.v_lo, self.v_hi, nv), np.linspace(self.w_lo, self.w_hi, nw),
+            indexing="ij",
+        )
+        return vv.reshape(-1), ww.reshape(-1)
+
+
+def admissible(cands: Candidates) -> np.ndarray:
+    """Candidates that can brake before the obstacle on their arc: v <= sqrt(2 a_brake D).
+
+    Returns:
+        Boolean mask (K,).
+
+    """
+    a = cands.situation.spec.a_brake
+    return cands.v <= np.sqrt(2.0 * a * cands.distance) + 1e-12
