@@ -10,7 +10,7 @@ amplitude ``alpha`` and phase lag ``delta``. :meth:`GaitModel.invert` turns a co
 into a gait; :func:`calibrate` refits ``k_v``, ``gamma_0`` and ``k_w`` from open-loop
 runs of the plant. The shipped constants (:data:`SHIPPED`) come from::
 
-    python -m mobo.plants.gait
+    python -c "from mobo.plants.gait import main; main()"
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ class GaitModel:
 
     """
 
-    k_v: float = 0.305
-    gamma_0: float = 0.31
-    k_w: float = 2.1
+    k_v: float = 0.3023
+    gamma_0: float = 0.3213
+    k_w: float = 2.1944
     f_max: float = 0.9
     gamma_max: float = 0.35
     alpha: float = 0.3
@@ -111,7 +111,7 @@ class GaitModel:
         return (f, math.copysign(g, w))
 
 
-#: The constants shipped with mobo, fitted by ``python -m mobo.plants.gait``
+#: The constants shipped with mobo, fitted by :func:`main` (see the module docstring)
 #: (default snake: 10 x 0.10 m links, viscous friction, alpha 0.3 rad, delta 0.7 rad).
 SHIPPED = GaitModel()
 
@@ -154,8 +154,8 @@ def measure(plant: Any, f: float, gamma: float, settle: float = 3.0, duration: f
 
 
 def calibrate(make_plant: Callable[[], Any] | None = None,
-              f_grid: Sequence[float] = (0.4, 0.6, 0.8),
-              gamma_grid: Sequence[float] = (0.0, 0.08, 0.16, 0.25),
+              f_grid: Sequence[float] = (0.45, 0.9),
+              gamma_grid: Sequence[float] = (0.0, 0.12, 0.24, 0.35),
               settle: float = 3.0, duration: float = 4.0, dt: float = 1 / 200,
               base: GaitModel | None = None) -> Calibration:
     """Refit ``k_v``, ``gamma_0`` and ``k_w`` from open-loop runs of the snake.

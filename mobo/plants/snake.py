@@ -114,8 +114,8 @@ class SnakePlant:
         f_rate: float = 1.0,
         gamma_rate: float = 0.5,
         radius: float = 0.12,
-        accel_max: float = 0.25,
-        alpha_max: float = 1.0,
+        accel_max: float = 0.2,
+        alpha_max: float = 0.5,
         period: float = 0.05,
         frame: str = "com",
         neck: bool = True,
@@ -370,16 +370,17 @@ class SnakePlant:
     def clearance(self) -> float:
         """Smallest distance [m] from the link capsules to an obstacle (<= 0 in contact).
 
-        Point queries at five points per link (ends, quarters and centre) minus the
-        capsule radius; exact against walls, within a few mm against small circles.
+        Point queries at five points on each capsule's axis (ends, quarters, centre)
+        minus the capsule radius; exact against walls, within a few mm against small circles.
         """
         best = math.inf
         r = self.width / 2
+        half = self.L / 2 - r  # the capsule's axis runs over [-half, half]
         for b in self.links:
             c, s = b.rotation_vector
             p = b.position
-            for k in (-0.5, -0.25, 0.0, 0.25, 0.5):
-                q = (p.x + k * self.L * c, p.y + k * self.L * s)
+            for k in (-1.0, -0.5, 0.0, 0.5, 1.0):
+                q = (p.x + k * half * c, p.y + k * half * s)
                 best = min(best, nearest_obstacle(self.space, q, 5.0))
         return best - r
 

@@ -1,0 +1,171 @@
+import math
+
+import pymunk
+import pytest
+
+from mobo.plants import COLLISION_OBSTACLE, COLLISION_ROBOT, PLANTS, SHIPPED, Plant, calibrate
+from mobo.plants.gait import GaitModel, measure
+from mobo.plants.snake import SnakePlant
+
+DT = 1 / 200
+
+
+def _snake(**params):
+    space = pymunk.Space()
+    return PLANTS.get("snake")(space, pose=(0.0, 0.0, 0.0), **params)
+
+
+def _run(plant, seconds):
+    for _ in range(round(seconds / DT)):
+        plant.substep(DT)
+        plant.space.step(DT)
+
+
+def test_registry_and_spec():
+    """PLANTS has "snake"; it is a Plant and publishes limits from the gait model."""
+    plant = _snake()
+    assert isinstance(plant, Plant)
+    s = plant.spec
+    assert 0.20 <= s.v_max <= 0.30
+    assert s.omega_max == pytest.approx(SHIPPED.k_w * SHIPPED.f_max * SHIPPED.gamma_max)
+    assert 0.10 <= s.radius <= 0.15 and s.period == 0.05
+    assert plant.pose() == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+
+
+def test_straight_speed_in_paper_range():
+    """Commanded at v_max, the gait-averaged speed settles at 0.20-0.30 m/s, straight."""
+    plant = _snake()
+    plant.apply(plant.spec.v_max, 0.0)
+    _run(plant, 5.0)
+    v, w = plant.velocity()
+    assert 0.20 <= v <= 0.30
+    assert abs(w) < 0.05
+    assert v == pytest.approx(plant.spec.v_max, rel=0.1)
+
+
+def test_turning_costs_speed():
+    """A larger gait offset turns faster (left for gamma > 0) and moves slower."""
+    v0, w0 = measure(_snake(), 0.9, 0.0)
+    v1, w1 = measure(_snake(), 0.9, 0.2)
+    v2, w2 = measure(_snake(), 0.9, -0.2)
+    assert v1 < 0.8 * v0 and abs(w0) < 0.02
+    assert w1 > 0.3 and w2 == pytest.approx(-w1, rel=0.05)
+
+
+def test_tightest_turn_radius_about_a_decimetre():
+    """At gamma_max the turn radius v/omega is about 0.1 m."""
+    v, w = measure(_snake(), SHIPPED.f_max, SHIPPED.gamma_max)
+    assert 0.05 <= v / w <= 0.2
+    assert SHIPPED.min_turn_radius == pytest.approx(v / w, rel=0.4)
+
+
+@pytest.mark.parametrize("f", [0.2, 0.5, 0.9])
+@pytest.mark.parametrize("gamma", [-0.3, -0.1, 0.0, 0.15, 0.3])
+def test_gait_inversion_round_trip(f, gamma):
+    """invert(predict(f, gamma)) gives back (f, gamma) inside the limits."""
+    m = GaitModel()
+    f2, g2 = m.invert(*m.predict(f, gamma))
+    assert f2 == pytest.approx(f, abs=1e-6) and g2 == pytest.approx(gamma, abs=1e-6)
+
+
+def test_inversion_clips_and_prioritises_turning():
+    """Out-of-range commands are clipped; a turn on the spot uses gamma_max at the asked rate."""
+    m = GaitModel()
+    assert m.invert(10.0, 0.0) == pytest.approx((m.f_max, 0.0))
+    assert m.invert(0.0, 0.0) == (0.0, 0.0)
+    f, g = m.invert(0.0, 0.3)
+    assert g == pytest.approx(m.gamma_max) and m.predict(f, g)[1] == pytest.approx(0.3)
+    f, g = m.invert(0.01, -99.0)
+    assert g == pytest.approx(-m.gamma_max) and f == pytest.approx(m.f_max)
+    assert m.invert(float("nan"), float("inf"))[0] <= m.f_max
+
+
+def test_calibrate_recovers_shipped_constants():
+    """Refitting from open-loop runs gives constants within 5 % of the shipped ones."""
+    cal = calibrate()
+    m = cal.model
+    assert m.k_v == pytest.approx(SHIPPED.k_v, rel=0.05)
+    assert m.gamma_0 == pytest.approx(SHIPPED.gamma_0, rel=0.05)
+    assert m.k_w == pytest.approx(SHIPPED.k_w, rel=0.05)
+    assert cal.rms_v < 0.02 and cal.rms_omega < 0.05
+
+
+def test_head_compensation_keeps_sensor_steady():
+    """With the neck servo the head swings < 10 deg about the chassis heading, without it > 15."""
+    swings = {}
+    for neck in (True, False):
+        plant = _snake(neck=neck)
+        plant.apply(plant.spec.v_max, 0.0)
+        _run(plant, 3.0)
+        worst = 0.0
+        for _ in range(40):
+            _run(plant, 0.05)
+            worst = max(worst, abs(plant.sensor_pose()[2] - plant.pose()[2]))
+        swings[neck] = math.degrees(worst)
+    assert swings[True] < 10.0 < 15.0 < swings[False]
+
+
+def test_coulomb_friction_moves_forward():
+    """The Coulomb friction option also propels the snake forward."""
+    v, _ = measure(_snake(friction="coulomb"), 0.9, 0.0, settle=2.0, duration=3.0)
+    assert v > 0.05
+
+
+def test_wall_contact_is_real():
+    """Crawling into a wall raises pymunk contacts, clearance drops to about zero, no tunnelling."""
+    space = pymunk.Space()
+    wall = pymunk.Segment(space.static_body, (0.8, -2), (0.8, 2), 0.0)
+    wall.collision_type = COLLISION_OBSTACLE
+    space.add(wall)
+    begins = []
+    space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE,
+                       begin=lambda arbiter, space, data: begins.append(1))
+    plant = SnakePlant(space, (0.0, 0.0, 0.0))
+    assert plant.clearance() == pytest.approx(0.8 - 0.5, abs=1e-6)
+    plant.apply(plant.spec.v_max, 0.0)
+    _run(plant, 5.0)
+    assert begins
+    assert plant.clearance() < 0.005
+    assert all(x < 0.81 for x, _ in plant.joint_points())
+
+
+def test_other_bodies_in_space_are_untouched():
+    """Batch force writes leave other dynamic and kinematic bodies of the space alone."""
+    space = pymunk.Space()
+    kin = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    kin.position = (3.0, 3.0)
+    kin.velocity = (0.1, 0.0)
+    space.add(kin, pymunk.Circle(kin, 0.2))
+    plant = SnakePlant(space, (0.0, 0.0, 0.0))
+    ball = pymunk.Body(1.0, 1.0)
+    ball.position = (-3.0, 0.0)
+    space.add(ball, pymunk.Circle(ball, 0.1))
+    plant.apply(0.2, 0.0)
+    for _ in range(200):
+        ball.apply_force_at_local_point((1.0, 0.0))
+        plant.substep(DT)
+        space.step(DT)
+    assert ball.velocity.x == pytest.approx(1.0, rel=1e-6)  # 1 N on 1 kg for 1 s
+    assert kin.position.x == pytest.approx(3.1, rel=1e-6)
+    assert plant.pose()[0] > 0.0
+
+
+def test_deterministic():
+    """Two identical runs give identical poses."""
+    poses = []
+    for _ in range(2):
+        plant = _snake()
+        plant.apply(0.15, 0.3)
+        _run(plant, 2.0)
+        poses.append(plant.pose())
+    assert poses[0] == poses[1]
+
+
+def test_outline_and_frames():
+    """The outline runs from the head tip (the sensor) to the tail; frame="head" uses the tip."""
+    plant = _snake()
+    line = plant.outline()[0]
+    assert len(line) == plant.n + 1
+    assert line[0] == pytest.approx(plant.sensor_pose()[:2])
+    assert line[0] == pytest.approx((0.5, 0.0)) and line[-1] == pytest.approx((-0.5, 0.0))
+    assert _snake(frame="head").pose() == pytest.approx((0.5, 0.0, 0.0))
