@@ -758,7 +758,8 @@ class Scenario:
         goal: goal position (x [m], y [m]).
         goal_tolerance: goal reached when the robot reference point is this close [m].
         plant: plant name in ``mobo.plants.PLANTS``.
-        plant_params: keyword arguments for the plant factory.
+        plant_params: keyword arguments for the plant factory (from ``[plant.params]``;
+            ``name_deg`` keys arrive as ``name`` in radians).
         obstacles: static obstacles written in the file.
         moving: moving obstacles.
         sensor: the sensor to mount.
