@@ -371,17 +371,24 @@ class SnakePlant:
         """Smallest distance [m] from the link capsules to an obstacle (<= 0 in contact).
 
         Point queries at five points on each capsule's axis (ends, quarters, centre)
-        minus the capsule radius; exact against walls, within a few mm against small circles.
+        minus the capsule radius, refining only links whose centre distance allows a
+        nearer point; exact against walls, within a few mm against small circles.
         """
-        best = math.inf
         r = self.width / 2
         half = self.L / 2 - r  # the capsule's axis runs over [-half, half]
+        space = self.space
+        centre = []
         for b in self.links:
-            c, s = b.rotation_vector
             p = b.position
-            for k in (-1.0, -0.5, 0.0, 0.5, 1.0):
+            centre.append((nearest_obstacle(space, (p.x, p.y), 5.0), b, p))
+        best = min(d for d, _, _ in centre)
+        for d, b, p in sorted(centre, key=lambda e: e[0]):
+            if d - half >= best:  # no axis point of this link can be nearer
+                break
+            c, s = b.rotation_vector
+            for k in (-1.0, -0.5, 0.5, 1.0):
                 q = (p.x + k * half * c, p.y + k * half * s)
-                best = min(best, nearest_obstacle(self.space, q, 5.0))
+                best = min(best, nearest_obstacle(space, q, 5.0))
         return best - r
 
 
