@@ -91,6 +91,11 @@ class SnakePlant:
         period: control period [s].
         frame: ``"com"`` (centre of mass) or ``"head"`` (head tip) reference point.
         neck: hold the head along the chassis heading (else joint 0 undulates too).
+        fade_cycles: gait cycles over which the serpenoid amplitude fades in from the
+            straight start (0: full amplitude at once); removes the start-up yaw.
+        smooth_heading: report the gait-averaged heading (see :meth:`pose`).
+        velocity: ``"measured"`` (gait-averaged chassis motion) or ``"model"`` (the
+            gait model's prediction for the current f, gamma: no lag, blind to walls).
 
     """
 
@@ -119,6 +124,9 @@ class SnakePlant:
         period: float = 0.05,
         frame: str = "com",
         neck: bool = True,
+        fade_cycles: float = 1.0,
+        smooth_heading: bool = True,
+        velocity: str = "measured",
     ) -> None:
         if int(n_links) < 3:
             raise ConfigError("n_links", f"must be >= 3, got {n_links!r}")
@@ -148,6 +156,12 @@ class SnakePlant:
         self.f_rate, self.gamma_rate = float(f_rate), float(gamma_rate)
         self.frame = frame
         self.neck = bool(neck)
+        self.fade_cycles = float(fade_cycles)
+        self.smooth_heading = bool(smooth_heading)
+        if velocity not in ("measured", "model"):
+            raise ConfigError("velocity", f"must be 'measured' or 'model', got {velocity!r}")
+        self.velocity_source = velocity
+        self._window_count = 0
 
         x, y, th = (float(p) for p in pose)
         ux, uy = math.cos(th), math.sin(th)
@@ -191,6 +205,7 @@ class SnakePlant:
         self.psi = 0.0
         self.f = 0.0
         self.gamma = 0.0
+        self._env = 0.0 if self.fade_cycles > 0 else 1.0
         self._f_cmd = 0.0
         self._g_cmd = 0.0
         self._cmd = (0.0, 0.0)
@@ -250,7 +265,9 @@ class SnakePlant:
         # servo rates: phi_j = ang_j - ang_{j+1}
         g = self.gait
         wf = 2.0 * math.pi * self.f
-        alpha, delta, gamma, kp = g.alpha, g.delta, self.gamma, self.k_p
+        if self._env < 1.0 and self.f > 0:  # amplitude fades in over ~fade_cycles cycles
+            self._env = min(1.0, self._env + max(self.f, 0.5) * dt / self.fade_cycles)
+        alpha, delta, gamma, kp = g.alpha * self._env, g.delta, self.gamma, self.k_p
         psi = self.psi
         sin, cos = math.sin, math.cos
         for j, mo in enumerate(self.motors):
@@ -318,25 +335,48 @@ class SnakePlant:
 
     # -- state ------------------------------------------------------------------------
     def pose(self) -> tuple[float, float, float]:
-        """Virtual chassis pose (x [m], y [m], heading [rad]); the heading is continuous."""
-        return self._chassis(*self._state())
+        """Virtual chassis pose (x [m], y [m], heading [rad]); the heading is continuous.
+
+        With ``smooth_heading`` the heading is the mean link heading averaged over one
+        gait period plus ``omega * window / 2`` (lag compensation), which removes most
+        of the gait's heading wobble; otherwise it is the instantaneous mean.
+        """
+        x, y, th = self._chassis(*self._state())
+        if self.smooth_heading:
+            old, span = self._window_start()
+            if span > 1e-9:
+                n0 = len(self._hist) - self._window_count
+                ths = [h[3] for h in list(self._hist)[n0:]] + [th]
+                w = (th - old[3]) / span
+                th = sum(ths) / len(ths) + 0.5 * w * span
+        return (x, y, th)
 
     def window(self) -> float:
         """Averaging window [s]: one gait period at the current frequency, in [0.5, 2.0]."""
         return min(2.0, max(0.5, 1.0 / self.f)) if self.f > 0 else 2.0
 
-    def velocity(self) -> tuple[float, float]:
-        """Gait-averaged (v [m/s], omega [rad/s]): chassis motion over one gait period."""
+    def _window_start(self) -> tuple[tuple[float, float, float, float], float]:
+        """Oldest history sample inside the window, and the time span to now [s]."""
         if not self._hist:
-            return (0.0, 0.0)
-        x, y, th = self.pose()
+            return ((self.t, 0.0, 0.0, 0.0), 0.0)
         t_back = self.t - self.window()
-        old = self._hist[0]
-        for h in self._hist:
-            if h[0] > t_back + 1e-9:
+        count = 0
+        old = self._hist[-1]
+        for h in reversed(self._hist):
+            if h[0] < t_back - 1e-9:
                 break
             old = h
-        span = self.t - old[0]
+            count += 1
+        self._window_count = count
+        return old, self.t - old[0]
+
+    def velocity(self) -> tuple[float, float]:
+        """Gait-averaged (v [m/s], omega [rad/s]): chassis motion over one gait period."""
+        if self.velocity_source == "model":
+            v, w = self.gait.predict(self.f, self.gamma)
+            return (v * self._env, w * self._env)
+        x, y, th = self._chassis(*self._state())
+        old, span = self._window_start()
         if span <= 1e-9:
             return (0.0, 0.0)
         thm = 0.5 * (th + old[3])
