@@ -117,6 +117,10 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
     return np.ascontiguousarray(arr[ok]), int((~ok).sum())
 
 
+#: Exact polish of the NLP command: step scales per round and rounds.
+POLISH_LEVELS = 10
+POLISH_ROUNDS = 3
+
 #: Statuses a command can carry (see docs/formulation.md, section 7).
 STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "failed")
 
@@ -133,10 +137,12 @@ class Controller:
         behaviours: behaviour instances (default: the paper's forward, heading, clearance).
         sensing_range: clearance range L [m] (default 0.8, the paper's infrared range).
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
-        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (5, 7)).
+        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (7, 11)); the NLP searches one cell of it around the best
+            candidate (a trust region), see docs/formulation.md, section 6.
         grid_shape: (nv, nw) of the dense grid back end (default (21, 31)).
         arrive_radius: goal distance [m] below which the controller stops with status
             ``"arrived"`` (default 0.05).
+        polish: refine the NLP command by an exact compass search (default True).
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
@@ -155,9 +161,10 @@ class Controller:
         behaviours: list[Any] | None = None,
         sensing_range: float = 0.8,
         max_points: int = 64,
-        warm_grid: tuple[int, int] = (5, 7),
+        warm_grid: tuple[int, int] = (7, 11),
         grid_shape: tuple[int, int] = (21, 31),
         arrive_radius: float = 0.05,
+        polish: bool = True,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -170,6 +177,7 @@ class Controller:
         self.robot = robot
         self.sensing_range = _positive("sensing_range", sensing_range)
         self.arrive_radius = _positive("arrive_radius", arrive_radius, allow_zero=True)
+        self.polish = bool(polish)
         if int(max_points) < 1:
             raise ConfigError("max_points", f"must be >= 1, got {max_points}")
         for name, shape in (("warm_grid", warm_grid), ("grid_shape", grid_shape)):
@@ -265,7 +273,9 @@ class Controller:
         warm = (float(vg[i0]), float(wg[i0]))
         status = "ok"
         try:
-            res = self.backend.solve(Problem(s, window, warm))
+            trust = ((window.v_hi - window.v_lo) / (self.warm_grid[0] - 1),
+                     (window.w_hi - window.w_lo) / (self.warm_grid[1] - 1))
+            res = self.backend.solve(Problem(s, window, warm, trust))
         except Exception as e:  # noqa: BLE001 - a back end must never break step()
             from mobo.backends.base import BackendResult
 
@@ -284,6 +294,9 @@ class Controller:
                 cand = None
             elif j == 1:
                 cand = warm
+        if cand is not None and self.solver_name != "grid" and self.polish and \
+                self.method.polishable:
+            cand = self._polish(s, window, cand, diag)
         if cand is None:
             fb = self._fallback.solve(Problem(s, window, warm)) if self._fallback is not \
                 self.backend else None
@@ -292,6 +305,36 @@ class Controller:
             else:
                 cand, status = warm, "fallback"
         return self._finish(s, cand[0], cand[1], status, t0, diag)
+
+    def _polish(self, s: Any, window: Any, cand: tuple[float, float],
+                diag: dict[str, Any]) -> tuple[float, float]:
+        """Exact compass search around the NLP command (docs/formulation.md, section 6).
+
+        The smooth surrogate keeps the NLP a little away from the discontinuities
+        of the exact clearance (grazing an obstacle point); optima often sit just
+        there. Starting at the NLP command, try +-h in v and in omega with the
+        exact behaviours, move to any better admissible candidate, halve h; stop
+        at h below 1e-4 of the window. Never worse than the NLP command.
+        """
+        from mobo.backends.base import exact_select
+
+        hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
+        hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
+        scales = 0.5 ** np.arange(POLISH_LEVELS)
+        dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
+        v0, w0 = cand
+        moves = 0
+        for _ in range(POLISH_ROUNDS):
+            vs = np.clip(np.concatenate([[v0], v0 + star[:, 0]]), window.v_lo, window.v_hi)
+            ws = np.clip(np.concatenate([[w0], w0 + star[:, 1]]), window.w_lo, window.w_hi)
+            j, _, _, _ = exact_select(self.method, s, vs, ws)
+            if j <= 0 or (vs[j] == v0 and ws[j] == w0):
+                break
+            v0, w0 = float(vs[j]), float(ws[j])
+            moves += 1
+        diag["polish_moves"] = moves
+        return v0, w0
 
     def _finish(self, s: Any, v: float, w: float, status: str, t0: float,
                 diag: dict[str, Any]) -> Command:

@@ -170,7 +170,7 @@ def wrap_angle(a: ArrayLike) -> np.ndarray:
 
 
 #: Width [m] of the smooth step that replaces the hit / no-hit switch in the surrogate.
-SURROGATE_WIDTH = 0.002
+SURROGATE_WIDTH = 0.0002
 #: Speed floor [m/s] of the surrogate's curvature omega / sqrt(v^2 + eps^2).
 SURROGATE_V_EPS = 1e-3
 
@@ -184,6 +184,7 @@ def surrogate_point_distance(
     max_range: float,
     width: float = SURROGATE_WIDTH,
     v_eps: float = SURROGATE_V_EPS,
+    margin: float = 1.0,
 ) -> object:
     """Smooth surrogate of the per-point arc distance, as a CasADi expression.
 
@@ -238,5 +239,6 @@ def surrogate_point_distance(
     start = psi - half
     # contact behind the start on a circle: one full turn later
     start = ca.if_else(start < 0, start + 2.0 * ca.pi / ak, start)
-    step = 0.5 * (1.0 + ca.tanh(slack / (2.0 * radius * width)))
+    rs = radius + margin * width
+    step = 0.5 * (1.0 + ca.tanh((rs * rs - delta * delta) / (2.0 * rs * width)))
     return max_range + (ca.fmin(start, max_range) - max_range) * step

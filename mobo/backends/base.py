@@ -55,11 +55,24 @@ class Problem:
         situation: validated inputs.
         window: the dynamic window.
         warm: warm-start command (v [m/s], omega [rad/s]), e.g. the best coarse-grid candidate.
+        trust: half-widths (dv [m/s], domega [rad/s]) of the box around ``warm`` that a local
+            back end may search (``None``: the whole window).
     """
 
     situation: Situation
     window: Window
     warm: tuple[float, float]
+    trust: tuple[float, float] | None = None
+
+    def search_box(self) -> Window:
+        """The window intersected with the trust box around the warm start."""
+        w = self.window
+        if self.trust is None:
+            return w
+        dv, dw = self.trust
+        v0, w0 = self.warm
+        return Window(max(w.v_lo, v0 - dv), min(w.v_hi, v0 + dv),
+                      max(w.w_lo, w0 - dw), min(w.w_hi, w0 + dw))
 
 
 @dataclass

@@ -171,8 +171,8 @@ class NLPBackend(Backend):
     def solve(self, problem: Problem) -> BackendResult:
         """Run the method's program sequence, warm-started at ``problem.warm``."""
         t0 = time.perf_counter()
-        s, win = problem.situation, problem.window
-        pts = relevant_points(s, win, self.config.max_points)
+        s, win = problem.situation, problem.search_box()
+        pts = relevant_points(s, problem.window, self.config.max_points)
         P = next(n for n in self.slots if n >= pts.shape[0])
         built = self.variants[P]
         p_shared = shared_parameters(self.config, s, pts, P)
