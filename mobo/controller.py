@@ -143,6 +143,10 @@ class Controller:
         arrive_radius: goal distance [m] below which the controller stops with status
             ``"arrived"`` (default 0.05).
         polish: refine the NLP command by an exact compass search (default True).
+        window_center: ``"measured"`` (default: the dynamic window is centred on the
+            observed v, omega, as in the dynamic window approach) or ``"command"``
+            (centred on the previous command; for plants whose measured velocity lags,
+            e.g. the snake's gait-cycle average).
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
@@ -165,6 +169,7 @@ class Controller:
         grid_shape: tuple[int, int] = (21, 31),
         arrive_radius: float = 0.05,
         polish: bool = True,
+        window_center: str = "measured",
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -178,6 +183,10 @@ class Controller:
         self.sensing_range = _positive("sensing_range", sensing_range)
         self.arrive_radius = _positive("arrive_radius", arrive_radius, allow_zero=True)
         self.polish = bool(polish)
+        if window_center not in ("measured", "command"):
+            raise ConfigError("window_center", f"must be 'measured' or 'command', got "
+                              f"{window_center!r}")
+        self.window_center = window_center
         if int(max_points) < 1:
             raise ConfigError("max_points", f"must be >= 1, got {max_points}")
         for name, shape in (("warm_grid", warm_grid), ("grid_shape", grid_shape)):
@@ -254,7 +263,8 @@ class Controller:
         t0 = time.perf_counter()
         s, dropped = self._situation(obs)
         spec = self.robot
-        window = Window.around(spec, s.v, s.omega)
+        centre = (s.v, s.omega) if self.window_center == "measured" else self._prev
+        window = Window.around(spec, *centre)
         diag: dict[str, Any] = {"dropped_points": dropped, "points": int(s.points.shape[0]),
                                 "solver": self.solver_name}
         if s.goal_distance <= self.arrive_radius:
