@@ -1,0 +1,438 @@
+"""The closed loop: a scenario, a plant, a sensor and a :class:`~mobo.controller.Controller`.
+
+``simulate(scenario, method=..., plant=..., seed=...)`` runs one episode and returns an
+:class:`Episode`: the trajectory, the commands, the realised weights and behaviour scores, the
+decision times, the contacts (from pymunk contact callbacks) and the outcome. The same seed
+gives the same episode (except the wall-clock decision times). See docs/metrics.md for the
+outcome rules.
+
+Each control period of ``T = plant.spec.period`` (0.05 s for the shipped plants):
+
+1. the sensor is read at ``plant.sensor_pose()`` into the frame ``plant.pose()``;
+2. the goal is expressed in that frame; ``v, omega = plant.velocity()``;
+3. ``cmd = controller.step(Observation(points, goal, v, omega))``, then
+   ``plant.apply(cmd.v, cmd.omega)``;
+4. ``substeps`` physics substeps of ``T / substeps`` (<= 1/200 s): ``plant.substep(dt)``,
+   ``world.step_moving(dt, t)``, ``space.step(dt)``;
+5. the pose and ``plant.clearance()`` are recorded and the end conditions checked.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mobo.controller import Controller, Observation
+from mobo.exceptions import ConfigError
+from mobo.plants import COLLISION_OBSTACLE, COLLISION_ROBOT, PLANTS
+from mobo.scenario import Scenario, build_world, load_scenario
+from mobo.sensors import SENSORS
+
+#: Largest physics substep [s] (the issue: <= 1/200 s).
+MAX_SUBSTEP = 1.0 / 200.0
+
+#: Stuck detection defaults: the robot is stuck when, over the last ``STUCK_TIME`` seconds,
+#: its reference point never left a disc of radius ``STUCK_DISTANCE`` around where it is now.
+STUCK_TIME = 10.0
+STUCK_DISTANCE = 0.10
+
+#: Controller options used for a plant unless the caller overrides them (docs/metrics.md).
+#: The snake's measured (gait-cycle averaged) velocity lags the command by about half a gait
+#: period, so its dynamic window is centred on the previous command instead.
+PLANT_CONTROLLER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "snake": {"window_center": "command"},
+}
+
+#: Outcomes of an episode.
+OUTCOMES = ("success", "collision", "timeout", "stuck")
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact begin between a robot shape and an obstacle shape (pymunk callback).
+
+    Attributes:
+        t: simulation time of the substep in which it began [s].
+        x: contact point x in the world frame [m].
+        y: contact point y in the world frame [m].
+        step: index of the control period it began in.
+
+    """
+
+    t: float
+    x: float
+    y: float
+    step: int
+
+
+@dataclass
+class Episode:
+    """One closed-loop run (SI units, world frame).
+
+    ``N`` control periods were run. Arrays indexed by period have length ``N``; the pose
+    arrays have length ``N + 1`` (the start, then the pose at the end of each period).
+
+    Attributes:
+        scenario: scenario name.
+        method: decision method name.
+        plant: plant name.
+        seed: episode seed (sensor noise).
+        solver: back end name.
+        period: control period T [s].
+        substeps: physics substeps per period.
+        start: start pose (x [m], y [m], heading [rad]).
+        goal: goal (x [m], y [m]).
+        goal_tolerance: success radius [m].
+        time_limit: the scenario's time limit [s].
+        radius: the robot radius the controller uses [m].
+        t: times of the poses, (N + 1,) [s].
+        pose: (N + 1, 3) poses (x [m], y [m], continuous heading [rad]).
+        clearance: (N + 1,) ``plant.clearance()`` after each period [m] (<= 0 in contact).
+        measured: (N, 2) measured (v [m/s], omega [rad/s]) the controller saw.
+        command: (N, 2) commanded (v [m/s], omega [rad/s]).
+        weights: behaviour name -> (N,) realised weights.
+        scores: behaviour name -> (N,) behaviour values of the chosen command.
+        status: (N,) command statuses.
+        decision_time: (N,) wall time of ``Controller.step`` [s].
+        n_points: (N,) obstacle points the sensor returned.
+        contacts: contact begins, in time order.
+        outcome: ``"success"``, ``"collision"``, ``"timeout"`` or ``"stuck"``.
+        end_time: simulated time at the end [s].
+        goal_distance: final distance from the reference point to the goal [m].
+        outlines: (t, outline) robot outlines at every period (only with ``record=True``).
+        obstacles: obstacle outlines at t = 0, as ``(kind, xy, radius, moving)``
+            (only with ``record=True``).
+        markers: (label, x, y) figure markers of the scenario.
+        options: the simulation options used (for the record).
+
+    """
+
+    scenario: str
+    method: str
+    plant: str
+    seed: int
+    solver: str
+    period: float
+    substeps: int
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    goal_tolerance: float
+    time_limit: float
+    radius: float
+    t: np.ndarray
+    pose: np.ndarray
+    clearance: np.ndarray
+    measured: np.ndarray
+    command: np.ndarray
+    weights: dict[str, np.ndarray]
+    scores: dict[str, np.ndarray]
+    status: list[str]
+    decision_time: np.ndarray
+    n_points: np.ndarray
+    contacts: list[Contact]
+    outcome: str
+    end_time: float
+    goal_distance: float
+    outlines: list[tuple[float, list[list[tuple[float, float]]]]] = field(default_factory=list)
+    obstacles: list[tuple[str, Any, float, bool]] = field(default_factory=list)
+    moving_outlines: list[tuple[float, list[tuple[str, Any, float, bool]]]] = field(
+        default_factory=list)
+    markers: list[tuple[str, float, float]] = field(default_factory=list)
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """Goal reached within the time limit with no contact."""
+        return self.outcome == "success"
+
+    @property
+    def collided(self) -> bool:
+        """At least one robot-obstacle contact began."""
+        return bool(self.contacts)
+
+    @property
+    def steps(self) -> int:
+        """Number of control periods run."""
+        return int(self.command.shape[0])
+
+    def to_dict(self, outlines: bool = False) -> dict[str, Any]:
+        """Plain JSON-able dict of the episode (numpy arrays become lists).
+
+        Args:
+            outlines: include the robot and obstacle outlines (large; for figures).
+
+        """
+        d: dict[str, Any] = {
+            "scenario": self.scenario, "method": self.method, "plant": self.plant,
+            "seed": self.seed, "solver": self.solver, "period": self.period,
+            "substeps": self.substeps, "start": list(self.start), "goal": list(self.goal),
+            "goal_tolerance": self.goal_tolerance, "time_limit": self.time_limit,
+            "radius": self.radius, "outcome": self.outcome, "end_time": self.end_time,
+            "goal_distance": self.goal_distance,
+            "t": self.t.tolist(), "pose": self.pose.tolist(),
+            "clearance": [_finite_or_none(c) for c in self.clearance],
+            "measured": self.measured.tolist(), "command": self.command.tolist(),
+            "weights": {k: v.tolist() for k, v in self.weights.items()},
+            "scores": {k: v.tolist() for k, v in self.scores.items()},
+            "status": list(self.status), "decision_time": self.decision_time.tolist(),
+            "n_points": self.n_points.tolist(),
+            "contacts": [dataclasses.asdict(c) for c in self.contacts],
+            "markers": [list(m) for m in self.markers], "options": dict(self.options),
+        }
+        if outlines:
+            d["outlines"] = [[t, o] for t, o in self.outlines]
+            d["obstacles"] = [[k, np.asarray(xy).tolist(), r, m] for k, xy, r, m in self.obstacles]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Episode:
+        """Rebuild an episode from :meth:`to_dict` output."""
+        return cls(
+            scenario=d["scenario"], method=d["method"], plant=d["plant"], seed=int(d["seed"]),
+            solver=d["solver"], period=float(d["period"]), substeps=int(d["substeps"]),
+            start=tuple(d["start"]), goal=tuple(d["goal"]),
+            goal_tolerance=float(d["goal_tolerance"]), time_limit=float(d["time_limit"]),
+            radius=float(d["radius"]), t=np.asarray(d["t"], float),
+            pose=np.asarray(d["pose"], float).reshape(-1, 3),
+            clearance=np.array([math.inf if c is None else c for c in d["clearance"]], float),
+            measured=np.asarray(d["measured"], float).reshape(-1, 2),
+            command=np.asarray(d["command"], float).reshape(-1, 2),
+            weights={k: np.asarray(v, float) for k, v in d["weights"].items()},
+            scores={k: np.asarray(v, float) for k, v in d["scores"].items()},
+            status=list(d["status"]), decision_time=np.asarray(d["decision_time"], float),
+            n_points=np.asarray(d["n_points"], int),
+            contacts=[Contact(**c) for c in d["contacts"]], outcome=d["outcome"],
+            end_time=float(d["end_time"]), goal_distance=float(d["goal_distance"]),
+            outlines=[(t, o) for t, o in d.get("outlines", [])],
+            obstacles=[(k, np.asarray(xy), r, m) for k, xy, r, m in d.get("obstacles", [])],
+            markers=[tuple(m) for m in d.get("markers", [])], options=dict(d.get("options", {})),
+        )
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _outline_tuple(o: Any) -> tuple[str, Any, float, bool]:
+    return (o.kind, np.asarray(o.xy, float), float(o.radius), bool(o.moving))
+
+
+def episode_seed(seed: int) -> np.random.SeedSequence:
+    """The seed sequence of an episode's random streams (sensor noise)."""
+    return np.random.SeedSequence([int(seed), 0x6D6F626F])
+
+
+def simulate(
+    scenario: Scenario | str | os.PathLike[str],
+    method: str = "iwgp",
+    plant: str | None = None,
+    seed: int | None = None,
+    solver: str = "ipopt",
+    controller_options: dict[str, Any] | None = None,
+    plant_params: dict[str, Any] | None = None,
+    record: bool = True,
+    *,
+    controller: Any = None,
+    substeps: int | None = None,
+    time_limit: float | None = None,
+    stop_on_contact: bool = False,
+    stuck_time: float = STUCK_TIME,
+    stuck_distance: float = STUCK_DISTANCE,
+    world_seed: int | None = None,
+) -> Episode:
+    """Run one closed-loop episode.
+
+    Args:
+        scenario: a :class:`~mobo.scenario.Scenario`, or a name/path for
+            :func:`~mobo.scenario.load_scenario`.
+        method: decision method (``"weighted"``, ``"hierarchical"``, ``"goal"``, ``"iwgp"``).
+        plant: plant name; ``None`` uses the scenario's plant and parameters. A different
+            plant than the scenario's starts from its default parameters.
+        seed: episode seed (sensor noise and dropouts); ``None`` uses ``scenario.seed``.
+        solver: controller back end (``"ipopt"``, ``"grid"``, ...).
+        controller_options: keyword arguments of :class:`~mobo.controller.Controller`,
+            merged over :data:`PLANT_CONTROLLER_DEFAULTS` for the plant.
+        plant_params: plant parameters merged over the scenario's (or the defaults).
+        record: keep the robot outline of every period and the obstacle outlines (figures).
+        controller: any object with ``step(Observation) -> Command`` and ``reset()``
+            used instead of building a :class:`~mobo.controller.Controller` (tests, stubs).
+        substeps: physics substeps per control period; default the fewest giving
+            substeps of at most :data:`MAX_SUBSTEP`.
+        time_limit: overrides the scenario's time limit [s].
+        stop_on_contact: end the episode at the first contact (outcome ``"collision"``);
+            by default it continues and success requires no contact.
+        stuck_time: window of the stuck test [s] (0 disables it).
+        stuck_distance: radius of the stuck test [m].
+        world_seed: seed of the scenario's obstacle generators; ``None`` keeps the
+            file's seed (the shipped, checked layout).
+
+    Returns:
+        The :class:`Episode`.
+
+    Raises:
+        ConfigError: a bad option.
+        ScenarioError, UnknownNameError: from the scenario, plant or sensor lookup.
+
+    """
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if plant is not None and plant != scn.plant:
+        scn = dataclasses.replace(scn, plant=plant, plant_params={})
+    if plant_params:
+        scn = dataclasses.replace(scn, plant_params={**scn.plant_params, **plant_params})
+    seed = scn.seed if seed is None else int(seed)
+    if seed < 0:
+        raise ConfigError("seed", f"must be >= 0, got {seed}")
+    limit = scn.time_limit if time_limit is None else float(time_limit)
+    if not (math.isfinite(limit) and limit > 0):
+        raise ConfigError("time_limit", f"must be > 0, got {time_limit!r}")
+
+    world = build_world(scn, seed=world_seed)
+    space = world.space
+    robot = PLANTS.get(scn.plant)(space, pose=scn.start, **scn.plant_params)
+    spec = robot.spec
+    period = spec.period
+    n_sub = int(math.ceil(period / MAX_SUBSTEP - 1e-9)) if substeps is None else int(substeps)
+    if n_sub < 1 or period / n_sub > MAX_SUBSTEP + 1e-12:
+        raise ConfigError("substeps", f"need period/substeps <= {MAX_SUBSTEP} s, got {substeps}")
+    dt = period / n_sub
+
+    rng_sensor = np.random.default_rng(episode_seed(seed).spawn(1)[0])
+    sensor = SENSORS.get(scn.sensor.kind)(**scn.sensor.params, seed=rng_sensor)
+
+    opts = {**PLANT_CONTROLLER_DEFAULTS.get(scn.plant, {}), **(controller_options or {})}
+    ctrl = controller if controller is not None else Controller(spec, method, solver, **opts)
+    ctrl.reset()
+
+    # contacts from pymunk's begin callback
+    contacts: list[Contact] = []
+    clock = {"t": 0.0, "step": 0}
+
+    def _begin(arbiter: Any, _space: Any, _data: Any) -> None:
+        pts = arbiter.contact_point_set.points
+        if pts:
+            p = pts[0].point_a
+            x, y = float(p.x), float(p.y)
+        else:
+            b = arbiter.shapes[0].body.position
+            x, y = float(b.x), float(b.y)
+        contacts.append(Contact(clock["t"], x, y, clock["step"]))
+
+    space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=_begin)
+
+    gx, gy = scn.goal
+    n_max = int(math.ceil(limit / period - 1e-9))
+    names = [b.name for b in getattr(ctrl, "behaviours", [])]
+    ts = [0.0]
+    poses = [tuple(robot.pose())]
+    clear = [float(robot.clearance())]
+    measured: list[tuple[float, float]] = []
+    commands: list[tuple[float, float]] = []
+    weights: dict[str, list[float]] = {n: [] for n in names}
+    scores: dict[str, list[float]] = {n: [] for n in names}
+    status: list[str] = []
+    dtimes: list[float] = []
+    npts: list[int] = []
+    outlines: list[tuple[float, Any]] = []
+    moving_outlines: list[tuple[float, Any]] = []
+    if record:
+        outlines.append((0.0, robot.outline()))
+        if world.moving:
+            moving_outlines.append((0.0, [_outline_tuple(o) for o in world.obstacles_outline()
+                                          if o.moving]))
+    stuck_n = int(round(stuck_time / period)) if stuck_time > 0 else 0
+
+    outcome = "timeout"
+    t = 0.0
+    x, y, th = poses[0]
+    if math.hypot(gx - x, gy - y) <= scn.goal_tolerance:
+        n_max = 0
+        outcome = "success"
+    for k in range(n_max):
+        clock["step"] = k
+        pose = robot.pose()
+        pts = sensor.read(space, robot.sensor_pose(), pose)
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = gx - x, gy - y
+        goal = (c * dx + s * dy, -s * dx + c * dy)
+        v_m, w_m = robot.velocity()
+        cmd = ctrl.step(Observation(pts, goal, float(v_m), float(w_m)))
+        robot.apply(cmd.v, cmd.omega)
+        for j in range(n_sub):
+            t = (k * n_sub + j) * dt
+            clock["t"] = t
+            robot.substep(dt)
+            world.step_moving(dt, t)
+            space.step(dt)
+        t = (k + 1) * period
+        measured.append((float(v_m), float(w_m)))
+        commands.append((float(cmd.v), float(cmd.omega)))
+        for n in names:
+            weights[n].append(float(cmd.weights.get(n, math.nan)))
+            scores[n].append(float(cmd.scores.get(n, math.nan)))
+        for n in cmd.weights:
+            if n not in weights:  # a stub controller with its own names
+                weights[n] = [math.nan] * k + [float(cmd.weights[n])]
+                scores[n] = [math.nan] * k + [float(cmd.scores.get(n, math.nan))]
+                names.append(n)
+        status.append(str(cmd.status))
+        dtimes.append(float(cmd.solve_time))
+        npts.append(int(np.asarray(pts).shape[0]))
+        new_pose = tuple(robot.pose())
+        ts.append(t)
+        poses.append(new_pose)
+        clear.append(float(robot.clearance()))
+        if record:
+            outlines.append((t, robot.outline()))
+            if world.moving:
+                moving_outlines.append((t, [_outline_tuple(o) for o in world.obstacles_outline()
+                                            if o.moving]))
+        if contacts and stop_on_contact:
+            outcome = "collision"
+            break
+        if math.hypot(gx - new_pose[0], gy - new_pose[1]) <= scn.goal_tolerance:
+            outcome = "collision" if contacts else "success"
+            break
+        if stuck_n and k + 1 >= stuck_n:
+            p = np.asarray(poses[-stuck_n - 1:], float)[:, :2]
+            if float(np.max(np.hypot(p[:, 0] - new_pose[0], p[:, 1] - new_pose[1]))) < \
+                    stuck_distance:
+                outcome = "stuck"
+                break
+    else:
+        if n_max > 0:
+            outcome = "timeout"
+
+    pose_arr = np.asarray(poses, float).reshape(-1, 3)
+    ep = Episode(
+        scenario=scn.name, method=str(getattr(ctrl, "method_name", method)), plant=scn.plant,
+        seed=seed, solver=str(getattr(ctrl, "solver_name", solver)), period=period,
+        substeps=n_sub, start=tuple(scn.start), goal=(gx, gy), goal_tolerance=scn.goal_tolerance,
+        time_limit=limit, radius=spec.radius, t=np.asarray(ts, float), pose=pose_arr,
+        clearance=np.asarray(clear, float),
+        measured=np.asarray(measured, float).reshape(-1, 2),
+        command=np.asarray(commands, float).reshape(-1, 2),
+        weights={n: np.asarray(v, float) for n, v in weights.items()},
+        scores={n: np.asarray(v, float) for n, v in scores.items()},
+        status=status, decision_time=np.asarray(dtimes, float),
+        n_points=np.asarray(npts, int), contacts=contacts, outcome=outcome, end_time=t,
+        goal_distance=float(math.hypot(gx - pose_arr[-1, 0], gy - pose_arr[-1, 1])),
+        outlines=outlines,
+        obstacles=[_outline_tuple(o) for o in world.obstacles_outline(0.0)] if record else [],
+        moving_outlines=moving_outlines,
+        markers=[(m.label, m.x, m.y) for m in scn.markers],
+        options={"controller": {k: v for k, v in opts.items() if _jsonable(v)},
+                 "plant_params": {k: v for k, v in scn.plant_params.items() if _jsonable(v)},
+                 "stop_on_contact": stop_on_contact, "stuck_time": stuck_time,
+                 "stuck_distance": stuck_distance, "world_seed": world.seed},
+    )
+    return ep
+
+
+def _jsonable(v: Any) -> bool:
+    return isinstance(v, str | int | float | bool | type(None) | list | tuple)
