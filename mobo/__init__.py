@@ -1,6 +1,7 @@
 """mobo: multi-objective behaviour fusion for robot obstacle avoidance."""
 
-from mobo.controller import Command, Observation, RobotSpec
+from mobo.controller import Command, Controller, Observation, RobotSpec
+from mobo.geometry import arc_distance
 from mobo.exceptions import (
     ConfigError,
     MissingDependency,
@@ -15,6 +16,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Command",
+    "Controller",
     "ConfigError",
     "MissingDependency",
     "MoboError",
@@ -25,4 +27,5 @@ __all__ = [
     "SolverNotFound",
     "UnknownNameError",
     "__version__",
+    "arc_distance",
 ]

@@ -119,7 +119,7 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
 
 #: Exact polish of the NLP command: step scales per round and rounds.
 POLISH_LEVELS = 10
-POLISH_ROUNDS = 3
+POLISH_ROUNDS = 8
 
 #: Statuses a command can carry (see docs/formulation.md, section 7).
 STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "failed")
@@ -290,8 +290,9 @@ class Controller:
             from mobo.backends.base import BackendResult
 
             res = BackendResult(False, status=f"error: {type(e).__name__}: {e}")
+        diag.update(res.info)
         diag.update(iterations=res.iterations, backend_status=res.status,
-                    backend_time=res.time)
+                    backend_time=res.time, converged=bool(res.info.get("converged", res.found)))
         cand = None
         if res.found and math.isfinite(res.v) and math.isfinite(res.omega):
             cand = window.clip(res.v, res.omega)
@@ -331,9 +332,13 @@ class Controller:
         hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
         hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
         scales = 0.5 ** np.arange(POLISH_LEVELS)
-        dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-        star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
         v0, w0 = cand
+        # axes, diagonals and the constant-curvature ray (same arc, other speed: the
+        # clearance is unchanged along it, so ridges of the exact objective often follow it)
+        ray = w0 / max(v0, 1e-3) * hv / max(hw, 1e-12)
+        dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [1.0, 1.0],
+                         [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, ray], [-1.0, -ray]])
+        star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
         moves = 0
         for _ in range(POLISH_ROUNDS):
             vs = np.clip(np.concatenate([[v0], v0 + star[:, 0]]), window.v_lo, window.v_hi)

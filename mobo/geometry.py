@@ -61,7 +61,9 @@ def point_arc_distance(
     """Arc length before a disc moving along curvature ``kappa`` touches the point (x, y).
 
     Broadcasts over ``kappa``, ``x`` and ``y``; no cap other than ``max_range``
-    (points never touched give ``max_range``). ``kappa`` must be finite.
+    (points never touched give ``max_range``). ``kappa`` must be finite. The
+    trigonometric part is evaluated only where the point lies within ``radius``
+    of the path circle (the rest cannot be hit), which keeps dense grids cheap.
 
     Args:
         kappa: signed path curvature [1/m].
@@ -72,40 +74,35 @@ def point_arc_distance(
 
     Returns:
         Path length [m] in [0, max_range].
-
     """
-    k = np.asarray(kappa, dtype=float)
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
+    k, x, y = np.broadcast_arrays(np.asarray(kappa, float), np.asarray(x, float),
+                                  np.asarray(y, float))
     r2 = radius * radius
-    ak = np.abs(k)
     q = np.sqrt((k * x) ** 2 + (1.0 - k * y) ** 2)
     delta = (k * (x * x + y * y) - 2.0 * y) / (1.0 + q)
     slack = r2 - delta * delta
-    hits = slack >= 0.0
-    straight = ak < STRAIGHT_KAPPA
-    ks = np.where(straight, 1.0, k)
-    aks = np.abs(ks)
-    # closest approach arc length in [0, 2 pi / |k|)
-    ang = np.arctan2(ks * x, 1.0 - ks * y) * np.sign(ks)
-    circ = 2.0 * np.pi / aks
-    psi = np.where(straight, x, np.where(ang < 0, ang + 2.0 * np.pi, ang) / aks)
-    root = np.sqrt(np.maximum(slack, 0.0))
-    with np.errstate(invalid="ignore"):
+    out = np.full(k.shape, float(max_range))
+    hit = slack >= 0.0
+    if hit.any():
+        kh, xh, yh, qh, sh = k[hit], x[hit], y[hit], q[hit], slack[hit]
+        root = np.sqrt(sh)
+        straight = np.abs(kh) < STRAIGHT_KAPPA
+        ks = np.where(straight, 1.0, kh)
+        aks = np.abs(ks)
+        ang = np.arctan2(ks * xh, 1.0 - ks * yh) * np.sign(ks)
+        psi = np.where(straight, xh, np.where(ang < 0, ang + 2.0 * np.pi, ang) / aks)
         half = np.where(
-            straight,
-            root,
-            2.0 * np.arcsin(np.minimum(1.0, aks * root / (2.0 * np.sqrt(np.maximum(q, 1e-300)))))
+            straight, root,
+            2.0 * np.arcsin(np.minimum(1.0, aks * root / (2.0 * np.sqrt(np.maximum(qh, 1e-300)))))
             / aks,
         )
-    start = psi - half
-    inside = x * x + y * y <= r2
-    # on a circle, a contact interval that wraps past 0 means the start is inside
-    start = np.where(~straight & (start < 0), start + circ, start)
-    out = np.where(hits & (straight & (start >= -1e-15) | ~straight), start, np.inf)
-    out = np.where(hits, out, np.inf)
-    out = np.where(inside, 0.0, out)
-    return np.clip(out, 0.0, max_range)
+        start = psi - half
+        # on a circle, a contact interval that wraps past 0 means the start is inside
+        start = np.where(~straight & (start < 0), start + 2.0 * np.pi / aks, start)
+        start = np.where(straight & (start < -1e-15), np.inf, start)
+        out[hit] = np.clip(start, 0.0, max_range)
+    out[x * x + y * y <= r2] = 0.0
+    return out
 
 
 def arc_distance(
@@ -137,6 +134,10 @@ def arc_distance(
     pts = _as_points(points)
     v_arr, w_arr = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
     shape = v_arr.shape
+    if pts.shape[0]:
+        # the arc is at least as long as the chord: farther points cannot be reached
+        reach = max_range + radius
+        pts = pts[np.einsum("ij,ij->i", pts, pts) <= reach * reach]
     if pts.shape[0] == 0:
         return np.full(shape, float(max_range))
     k = curvature(v_arr, w_arr).reshape(-1)
@@ -170,7 +171,7 @@ def wrap_angle(a: ArrayLike) -> np.ndarray:
 
 
 #: Width [m] of the smooth step that replaces the hit / no-hit switch in the surrogate.
-SURROGATE_WIDTH = 0.0002
+SURROGATE_WIDTH = 0.003
 #: Speed floor [m/s] of the surrogate's curvature omega / sqrt(v^2 + eps^2).
 SURROGATE_V_EPS = 1e-3
 

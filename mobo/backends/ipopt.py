@@ -32,10 +32,10 @@ DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
-    "ipopt.max_iter": 80,
-    "ipopt.tol": 1e-8,
-    "ipopt.acceptable_tol": 1e-6,
-    "ipopt.acceptable_iter": 3,
+    "ipopt.max_iter": 40,
+    "ipopt.tol": 1e-7,
+    "ipopt.acceptable_tol": 1e-4,
+    "ipopt.acceptable_iter": 2,
     "ipopt.mu_init": 1e-4,
     "ipopt.warm_start_init_point": "yes",
 }
@@ -66,25 +66,28 @@ def point_slots(max_points: int) -> list[int]:
     return sizes + [max_points]
 
 
-def relevant_points(s: Situation, window: Any, max_points: int) -> np.ndarray:
-    """Points that can bound the clearance of some command in the window (nearest first).
+def relevant_points(s: Situation, window: Any, max_points: int, per_candidate: int = 3,
+                    margin: float = 0.02) -> np.ndarray:
+    """The points that bound the clearance somewhere in the window (an active set).
 
-    A point is kept if a disc inflated by the lateral spread of the window's arcs
-    touches it within the sensing range for some command of a 5 x 9 grid over the
-    window. The exact safeguard in ``Controller.step`` scores the result with every
+    For each command of a 7 x 11 grid over the window, the ``per_candidate``
+    points hit first by a disc inflated by ``margin`` [m] are kept (the union,
+    nearest first, at most ``max_points``). Between grid commands the minimum
+    moves continuously along an outline, so its neighbours are in the set too.
+    The exact safeguard in ``Controller.step`` scores the result with every
     point, so a point left out can never make an unsafe command pass.
     """
     pts = s.points
     if pts.shape[0] == 0:
         return pts
     L, r = s.sensing_range, s.spec.radius
-    v, w = window.grid(5, 9)
-    vs = np.maximum(v, 1e-3)
-    k = w / vs
-    dk = (window.w_hi - window.w_lo) / 8.0 / max(window.v_lo, 0.02)
-    margin = min(0.25 * dk * L * L, 0.15) + 0.01
+    v, w = window.grid(7, 11)
+    k = w / np.maximum(v, 1e-3)
     d = point_arc_distance(k[:, None], pts[None, :, 0], pts[None, :, 1], r + margin, L)
-    keep = np.flatnonzero(d.min(axis=0) < L)
+    m = min(per_candidate, pts.shape[0])
+    idx = np.argpartition(d, m - 1, axis=1)[:, :m]
+    hit = np.take_along_axis(d, idx, axis=1) < L
+    keep = np.unique(idx[hit])
     keep = keep[np.argsort(np.einsum("ij,ij->i", pts[keep], pts[keep]))][:max_points]
     return pts[keep]
 
@@ -195,14 +198,15 @@ class NLPBackend(Backend):
             sol = bt.solver(x0=x0, lbx=lbx, ubx=ubx, lbg=bt.lbg, ubg=bt.ubg, p=p)
             st = bt.solver.stats()
             iters += int(st.get("iter_count", 0))
-            ok = bool(st.get("success", False)) or st.get("return_status") in (
+            conv = bool(st.get("success", False)) or st.get("return_status") in (
                 "Solve_Succeeded", "Solved_To_Acceptable_Level")
             x = np.asarray(sol["x"]).reshape(-1)
             bvals = np.asarray(bt.bfun(x, p)).reshape(-1)
-            ok = ok and bool(np.isfinite(x).all())
+            # any finite iterate is a usable proposal: the controller scores it exactly
+            ok = bool(np.isfinite(x).all()) and bool(np.isfinite(bvals).all())
             return NLPResult(float(x[0]), float(x[1]), float(sol["f"]), ok, bvals, iters,
                              np.asarray(sol["lam_g"]).reshape(-1)[P + 1:],
-                             x[3:], f"{name}: {st.get('return_status', '')}")
+                             x[3:], f"{name}: {st.get('return_status', '')}", conv)
 
         try:
             res = self.config.method.solve(run, problem.warm, s)
@@ -211,7 +215,9 @@ class NLPBackend(Backend):
         dt = time.perf_counter() - t0
         if not res.success:
             return BackendResult(False, res.v, res.omega, iters, dt, f"solver failed ({res.status})")
-        return BackendResult(True, res.v, res.omega, iters, dt, "ok", {"nlp_points": P})
+        return BackendResult(True, res.v, res.omega, iters, dt,
+                             "ok" if res.converged else f"not converged ({res.status})",
+                             {"nlp_points": P, "converged": res.converged})
 
 
 BACKENDS.add("ipopt", NLPBackend)

@@ -65,6 +65,7 @@ class NLPResult:
     lam_g: np.ndarray | None = None  # multipliers of the program's extra constraints
     x: np.ndarray | None = None  # the program's extra variables
     status: str = ""  # solver return status
+    converged: bool = True  # the solver reported convergence (success: x is usable)
 
 
 Run = Callable[[str, tuple[float, float], np.ndarray | None], NLPResult]

@@ -158,7 +158,7 @@ class IWGP(Method):
     def solve(self, run: Run, warm: tuple[float, float], situation: Situation) -> NLPResult:
         """Min-max first; if every aspiration can be met, the satisfactory command nearest u_prev."""
         res = run("minmax", warm, None)
-        if self.satisfice and res.success and res.f <= SATISFIED_TOL:
+        if self.satisfice and res.success and res.f <= 1e-4:
             res2 = run("satisfice", (res.v, res.omega), None)
             if res2.success:
                 return res2
