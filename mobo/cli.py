@@ -21,6 +21,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reliability": (
         "mobo.reliability", "k-out-of-n reliability of the behaviour outputs (paper Fig. 7)"
     ),
+    "run": ("mobo.run", "simulate one scenario; summary, --plot figure, --gif animation"),
+    "compare": ("mobo.compare", "run scenarios x methods x seeds and print the paper's Table 1"),
 }
 
 
@@ -30,8 +32,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mobo {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_) in COMMANDS.items():
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as e:
+            if e.name != module:  # a dependency of the command is missing: say so
+                raise
+            continue  # the command's module is not written yet
         p = sub.add_parser(name, help=help_, description=help_)
-        mod = importlib.import_module(module)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser

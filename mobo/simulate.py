@@ -90,6 +90,8 @@ class Episode:
         goal_tolerance: success radius [m].
         time_limit: the scenario's time limit [s].
         radius: the robot radius the controller uses [m].
+        v_max: the plant's speed limit [m/s].
+        omega_max: the plant's turn-rate limit [rad/s].
         t: times of the poses, (N + 1,) [s].
         pose: (N + 1, 3) poses (x [m], y [m], continuous heading [rad]).
         clearance: (N + 1,) ``plant.clearance()`` after each period [m] (<= 0 in contact).
@@ -124,6 +126,8 @@ class Episode:
     goal_tolerance: float
     time_limit: float
     radius: float
+    v_max: float
+    omega_max: float
     t: np.ndarray
     pose: np.ndarray
     clearance: np.ndarray
@@ -172,7 +176,8 @@ class Episode:
             "seed": self.seed, "solver": self.solver, "period": self.period,
             "substeps": self.substeps, "start": list(self.start), "goal": list(self.goal),
             "goal_tolerance": self.goal_tolerance, "time_limit": self.time_limit,
-            "radius": self.radius, "outcome": self.outcome, "end_time": self.end_time,
+            "radius": self.radius, "v_max": self.v_max, "omega_max": self.omega_max,
+            "outcome": self.outcome, "end_time": self.end_time,
             "goal_distance": self.goal_distance,
             "t": self.t.tolist(), "pose": self.pose.tolist(),
             "clearance": [_finite_or_none(c) for c in self.clearance],
@@ -197,7 +202,8 @@ class Episode:
             solver=d["solver"], period=float(d["period"]), substeps=int(d["substeps"]),
             start=tuple(d["start"]), goal=tuple(d["goal"]),
             goal_tolerance=float(d["goal_tolerance"]), time_limit=float(d["time_limit"]),
-            radius=float(d["radius"]), t=np.asarray(d["t"], float),
+            radius=float(d["radius"]), v_max=float(d["v_max"]),
+            omega_max=float(d["omega_max"]), t=np.asarray(d["t"], float),
             pose=np.asarray(d["pose"], float).reshape(-1, 3),
             clearance=np.array([math.inf if c is None else c for c in d["clearance"]], float),
             measured=np.asarray(d["measured"], float).reshape(-1, 2),
@@ -413,7 +419,8 @@ def simulate(
         scenario=scn.name, method=str(getattr(ctrl, "method_name", method)), plant=scn.plant,
         seed=seed, solver=str(getattr(ctrl, "solver_name", solver)), period=period,
         substeps=n_sub, start=tuple(scn.start), goal=(gx, gy), goal_tolerance=scn.goal_tolerance,
-        time_limit=limit, radius=spec.radius, t=np.asarray(ts, float), pose=pose_arr,
+        time_limit=limit, radius=spec.radius, v_max=spec.v_max, omega_max=spec.omega_max,
+        t=np.asarray(ts, float), pose=pose_arr,
         clearance=np.asarray(clear, float),
         measured=np.asarray(measured, float).reshape(-1, 2),
         command=np.asarray(commands, float).reshape(-1, 2),
