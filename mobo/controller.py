@@ -305,9 +305,8 @@ class Controller:
                 cand = None
             elif j == 1:
                 cand = warm
-        if cand is not None and self.solver_name != "grid" and self.polish and \
-                self.method.polishable:
-            cand = self._polish(s, window, cand, diag)
+        if cand is not None and self.solver_name != "grid" and self.polish:
+            cand = self._polish(s, window, cand, diag, (cands, scores, ok))
         if cand is None:
             fb = self._fallback.solve(Problem(s, window, warm)) if self._fallback is not \
                 self.backend else None
@@ -317,8 +316,8 @@ class Controller:
                 cand, status = warm, "fallback"
         return self._finish(s, cand[0], cand[1], status, t0, diag)
 
-    def _polish(self, s: Any, window: Any, cand: tuple[float, float],
-                diag: dict[str, Any]) -> tuple[float, float]:
+    def _polish(self, s: Any, window: Any, cand: tuple[float, float], diag: dict[str, Any],
+                coarse: tuple[Any, np.ndarray, np.ndarray]) -> tuple[float, float]:
         """Exact compass search around the NLP command (docs/formulation.md, section 6).
 
         The smooth surrogate keeps the NLP a little away from the discontinuities
@@ -339,14 +338,30 @@ class Controller:
         dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [1.0, 1.0],
                          [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, ray], [-1.0, -ray]])
         star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
+        from mobo.backends.base import score
+        from mobo.situation import Candidates
+        from mobo.window import admissible
+
+        # the pool starts with the NLP command and the coarse grid (already scored)
+        c0 = Candidates([v0], [w0], s)
+        pool_v = np.concatenate([[v0], coarse[0].v])
+        pool_w = np.concatenate([[w0], coarse[0].omega])
+        pool_s = np.concatenate([score(self.behaviours, c0), coarse[1]])
+        pool_ok = np.concatenate([admissible(c0), coarse[2]])
         moves = 0
         for _ in range(POLISH_ROUNDS):
-            vs = np.clip(np.concatenate([[v0], v0 + star[:, 0]]), window.v_lo, window.v_hi)
-            ws = np.clip(np.concatenate([[w0], w0 + star[:, 1]]), window.w_lo, window.w_hi)
-            j, _, _, _ = exact_select(self.method, s, vs, ws)
-            if j <= 0 or (vs[j] == v0 and ws[j] == w0):
+            vs = np.clip(v0 + star[:, 0], window.v_lo, window.v_hi)
+            ws = np.clip(w0 + star[:, 1], window.w_lo, window.w_hi)
+            c = Candidates(vs, ws, s)
+            pool_v, pool_w = np.concatenate([pool_v, vs]), np.concatenate([pool_w, ws])
+            pool_s = np.concatenate([pool_s, score(self.behaviours, c)])
+            pool_ok = np.concatenate([pool_ok, admissible(c)])
+            # select over everything scored so far: consistent even for selection rules
+            # that are not transitive pairwise (the hierarchical stage tolerance)
+            j = self.method.select(pool_s, pool_ok, Candidates(pool_v, pool_w, s))
+            if j < 0 or (pool_v[j] == v0 and pool_w[j] == w0):
                 break
-            v0, w0 = float(vs[j]), float(ws[j])
+            v0, w0 = float(pool_v[j]), float(pool_w[j])
             moves += 1
         diag["polish_moves"] = moves
         return v0, w0

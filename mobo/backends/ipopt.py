@@ -32,7 +32,7 @@ DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
-    "ipopt.max_iter": 40,
+    "ipopt.max_iter": 20,
     "ipopt.tol": 1e-7,
     "ipopt.acceptable_tol": 1e-4,
     "ipopt.acceptable_iter": 2,

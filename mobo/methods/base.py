@@ -75,8 +75,6 @@ class Method(ABC):
     """Base class of a decision method over any number of behaviours."""
 
     name = "method"
-    #: Whether the exact compass polish (a sequence of pairwise selections) is meaningful.
-    polishable = True
 
     def __init__(self, behaviours: Sequence[Behaviour]) -> None:
         self.behaviours = list(behaviours)

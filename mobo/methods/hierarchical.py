@@ -30,8 +30,6 @@ class Hierarchical(Method):
     """
 
     name = "hierarchical"
-    # selection with a stage tolerance is not transitive: repeated pairwise moves would drift
-    polishable = False
 
     def __init__(self, behaviours: Sequence[Behaviour], tolerance: float = DEFAULT_TOLERANCE):
         super().__init__(behaviours)
