@@ -47,7 +47,6 @@ from record import Cycle, load_cycles  # noqa: E402
 from mobo.backends import BACKENDS  # noqa: E402
 from mobo.backends.base import exact_select  # noqa: E402
 from mobo.controller import Controller, as_points  # noqa: E402
-from mobo.methods import METHODS  # noqa: E402
 from mobo.situation import Situation  # noqa: E402
 from mobo.window import Window  # noqa: E402
 

@@ -91,7 +91,8 @@ def _obstacle_cost(traj: np.ndarray, pts: np.ndarray, radius: float) -> float:
     return math.inf if m <= radius else 1.0 / m
 
 
-def dwa_loop(obs: Observation, spec: RobotSpec, cfg: DWAConfig = DWAConfig()) -> tuple[float, float]:
+def dwa_loop(obs: Observation, spec: RobotSpec,
+             cfg: DWAConfig = DWAConfig()) -> tuple[float, float]:
     """PythonRobotics-style DWA: one rollout per sample. Returns (v [m/s], omega [rad/s])."""
     pts = np.asarray(obs.points, float).reshape(-1, 2)
     goal = np.asarray(obs.goal, float)

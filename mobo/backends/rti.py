@@ -1,36 +1,36 @@
 """Real-time iteration back end: one convex QP per program per cycle (``solver="rti"``).
 
 Each program of the method (the same NLPs as :mod:`mobo.backends.ipopt`) is
-linearised at the warm start (the best coarse-grid candidate, or the previous
-program's result in a sequence) and ONE quadratic program is solved for the step
-``dx`` (docs/solvers.md, section "rti"):
+linearised at its warm start (the best coarse-grid candidate, or the previous
+program's result in a method's sequence) and ONE quadratic program is solved for
+the step ``dx`` (docs/solvers.md, section "rti"):
 
     min  1/2 dx' H dx + grad_f' dx + rho s
     s.t. lbg - s <= g0 + J dx <= ubg + s,   s >= 0,
          lbx - x0 <= dx <= ubx - x0        (v, omega inside ``Problem.search_box()``)
 
-- ``grad_f``, ``g0`` and ``J`` are the objective gradient, constraint values and
-  Jacobian at ``x0`` from one CasADi function per program and per number of point
-  slots, built once per configuration (SX, module-level cache, like
-  :func:`mobo.backends.ipopt.build`) and evaluated into preallocated buffers;
+- ``x0`` = (v0, omega0, free0, extras0): the warm start, ``free0`` the surrogate
+  free fraction min_i D~_i / L there (clipped to [0, 1]) and the method's extra
+  variables at 0 (clipped to their bounds; every program is linear in them, so the
+  QP finds them exactly);
+- ``grad_f``, ``H``, ``g0`` and ``J`` come from one CasADi SX function per program
+  and per number of point slots, built once per configuration (module-level cache,
+  like :func:`mobo.backends.ipopt.build`) and evaluated through CasADi's buffer
+  API into preallocated numpy arrays (no per-call conversion);
 - ``H`` is the Hessian of the objective (``hessian="objective"``, default) or of the
-  Lagrangian with the previous cycle's QP multipliers (``hessian="lagrangian"``),
-  made positive definite: the (v, omega, free) block, scaled by the trust box, is
-  eigen-decomposed and its eigenvalues clipped below ``margin``; the other
-  variables get ``margin`` on the diagonal (they enter every program linearly);
-- ``s`` is one elastic slack (an l-infinity penalty ``rho``), so the QP is always
-  feasible even where the linearised clearance constraints are not;
-- the QP goes to ``qp_solver`` (default ``"osqp"``; any of
-  ``qpsolvers.available_solvers``: ``"daqp"``, ``"clarabel"``, ``"proxqp"``,
-  ``"piqp"``, ...). ``"osqp"`` keeps one OSQP workspace per program (the sparsity
-  of H and J is fixed at build time) and only updates its numbers and warm-starts
-  it from the previous cycle's primal and dual solution; the other solvers are
-  called through :func:`qpsolvers.solve_problem` (``initvals`` warm start where
-  the solver uses it).
+  Lagrangian with the previous cycle's QP multipliers (``"lagrangian"``), made
+  positive definite by :func:`convexify`;
+- ``s`` is one elastic slack (an l-infinity penalty ``rho``): the QP is always
+  feasible even where the linearised clearance rows are not;
+- the QP goes to ``qp_solver``: ``"osqp"`` (default) keeps one OSQP workspace per
+  program (the sparsity of H and J is fixed at build time), updates only its
+  numbers and warm-starts it with the previous cycle's dual solution; any other
+  installed qpsolvers solver (``"daqp"``, ``"clarabel"``, ``"proxqp"``, ``"piqp"``,
+  ...) is called through :func:`qpsolvers.solve_problem` with ``initvals``.
 
-The step is one Newton-type iteration, not a converged solution: the controller
-scores it with the exact behaviours, keeps the better of it and the warm start and
-polishes it (``Controller.step``).
+The step is one Newton-type iteration, not a converged solution
+(``info["converged"]`` is False): the controller scores it with the exact
+behaviours, keeps the better of it and the warm start, and polishes it.
 """
 
 from __future__ import annotations
@@ -52,37 +52,59 @@ from mobo.backends.ipopt import (
 from mobo.exceptions import ConfigError
 from mobo.geometry import surrogate_point_distance
 from mobo.methods.base import NLPResult
-from mobo.situation import Candidates, SymbolicCandidate
+from mobo.situation import Situation, SymbolicCandidate
 
 DEFAULT_RTI_OPTIONS: dict[str, Any] = {
     "qp_solver": "osqp",
     "hessian": "objective",
     "margin": 1e-5,
     "rho": 1e3,
+    "points": "relevant",
     "qp_options": {},
 }
 
-#: OSQP settings of the persistent workspace (tight enough that polishing finds the active set).
+#: OSQP settings of the persistent workspace. These QPs are nearly LPs (the programs are
+#: linear in free and in the methods' extras) and ADMM converges slowly on them, so the
+#: iteration count is capped for a bounded time and polishing recovers the active set.
 OSQP_SETTINGS: dict[str, Any] = {
-    "verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": True, "max_iter": 4000,
+    "verbose": False, "eps_abs": 1e-5, "eps_rel": 1e-5, "polishing": True, "max_iter": 400,
     "warm_starting": True, "adaptive_rho": True,
 }
+#: OSQP statuses whose iterate is used: solved, solved inaccurate, maximum iterations reached
+#: (a capped ADMM iterate is still a proposal; the controller scores it exactly).
+OSQP_USABLE = (1, 2, 7)
 
 
+# ----------------------------------------------------------------------------- symbolic side
 @dataclass
 class SymProgram:
-    """One program written out symbolically (the NLP of :func:`mobo.backends.ipopt.build`)."""
+    """One program written out symbolically (the NLP of :func:`mobo.backends.ipopt.build`).
+
+    Attributes:
+        x: all variables (v, omega, free, extras).
+        p: all parameters (shared, then the program's own).
+        f: objective.
+        g: constraints (per-point surrogate rows, admissibility, the program's rows).
+        b: behaviour expressions (n,).
+        free_bound: min_i D~_i / L, the surrogate free fraction (depends on v, omega, p).
+        lbg: lower bounds of g.
+        ubg: upper bounds of g.
+        lbx_extra: lower bounds of the extras.
+        ubx_extra: upper bounds of the extras.
+        n_extra_p: length of the program's own parameters.
+
+    """
 
     x: Any
     p: Any
     f: Any
     g: Any
     b: Any
+    free_bound: Any
     lbg: np.ndarray
     ubg: np.ndarray
     lbx_extra: np.ndarray
     ubx_extra: np.ndarray
-    x0_extra: Any
     n_extra_p: int
 
 
@@ -104,8 +126,11 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
     p_shared = ca.vertcat(*pieces)
     pts = params["points"]
     g_shared = [2.0 * spec.a_brake * L * z - v * v]
+    free_bound = ca.SX(1.0)
     if P:
-        g_shared.insert(0, surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L) / L - z)
+        d = surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L) / L
+        g_shared.insert(0, d - z)
+        free_bound = ca.fmin(1.0, ca.fmax(0.0, ca.mmin(d)))
     sym = SymbolicCandidate(v, w, z, params, spec, L)
     b = [beh.expression(sym) for beh in config.behaviours]
     out = {}
@@ -115,90 +140,80 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
         g = ca.vertcat(*g_shared, *prog.g) if prog.g else ca.vertcat(*g_shared)
         out[name] = SymProgram(
             ca.vertcat(v, w, z, xe), ca.vertcat(p_shared, pe), prog.f, g, ca.vertcat(*b),
+            free_bound,
             np.concatenate([np.zeros(P), [0.0], np.asarray(prog.lbg, float)]),
             np.concatenate([np.full(P, np.inf), [np.inf], np.asarray(prog.ubg, float)]),
-            np.asarray(prog.lbx, float), np.asarray(prog.ubx, float), prog.x0, pe.numel())
+            np.asarray(prog.lbx, float).reshape(-1), np.asarray(prog.ubx, float).reshape(-1),
+            pe.numel())
     return out
 
 
-@dataclass
-class _QPData:
-    """Built functions and fixed QP structure of one program."""
+def qp_data_function(sp: SymProgram, hessian: str, name: str) -> ca.Function:
+    """SX function (u0, xe0, p, lam) -> (x0, grad_f, H, g, J) at x0 = (u0, free0(u0), xe0).
 
-    fun: Any  # (x, p, lam) -> (grad_f, H, g, J), dense
-    post: Any  # (x, p) -> (f, b)
-    nx: int
-    ng: int
-    lbg: np.ndarray
-    ubg: np.ndarray
-    lbx_extra: np.ndarray
-    ubx_extra: np.ndarray
-    x0_extra: Any
-    n_extra_p: int
-    rows_lo: np.ndarray  # constraint rows with a finite lower bound
-    rows_hi: np.ndarray  # constraint rows with a finite upper bound
-    pattern_j: np.ndarray  # structural nonzeros of J (ng, nx), bool
-    pattern_h: np.ndarray  # structural nonzeros of H (nx, nx), bool
-
-
-_CACHE: dict[Any, dict[str, _QPData]] = {}
-
-
-def build_qp(config: BackendConfig, slots: int, hessian: str,
-             compile_fn: Any = None) -> dict[str, _QPData]:
-    """Build (or fetch from the cache) the QP-data functions of every program.
-
-    Args:
-        config: the back-end configuration.
-        slots: number of point slots.
-        hessian: ``"objective"`` or ``"lagrangian"``.
-        compile_fn: optional ``(name, casadi.Function) -> casadi.Function`` that
-            replaces a function by a compiled one (the ``compiled`` back end).
+    ``H`` and ``J`` are dense, column-major. ``hessian`` is ``"objective"`` (the
+    multipliers ``lam`` are ignored) or ``"lagrangian"`` (Hessian of f + lam' g).
     """
-    key = (config.method.key(), config.spec, config.sensing_range, slots, hessian,
-           compile_fn is not None)
-    if key in _CACHE:
-        return _CACHE[key]
-    out = {}
-    for name, sp in symbolic_programs(config, slots).items():
-        nx, ng = sp.x.numel(), sp.g.numel()
-        lam = ca.SX.sym("lam", ng)
-        lag = sp.f + ca.dot(lam, sp.g) if hessian == "lagrangian" else sp.f
-        hess = ca.hessian(lag, sp.x)[0]
-        jac = ca.jacobian(sp.g, sp.x)
-        grad = ca.gradient(sp.f, sp.x)
-        tag = f"{config.method.name}_{name}_{slots}"
-        fun = ca.Function(f"rti_qp_{tag}", [sp.x, sp.p, lam],
-                          [ca.densify(grad), ca.densify(hess), ca.densify(sp.g), ca.densify(jac)],
-                          ["x", "p", "lam"], ["grad", "H", "g", "J"])
-        post = ca.Function(f"rti_post_{tag}", [sp.x, sp.p], [sp.f, sp.b], ["x", "p"], ["f", "b"])
-        if compile_fn is not None:
-            fun, post = compile_fn(fun), compile_fn(post)
-        pj = np.zeros((ng, nx), bool)
-        r, c = jac.sparsity().get_triplet()
-        pj[r, c] = True
-        ph = np.zeros((nx, nx), bool)
-        r, c = hess.sparsity().get_triplet()
-        ph[r, c] = True
-        out[name] = _QPData(fun, post, nx, ng, sp.lbg, sp.ubg, sp.lbx_extra, sp.ubx_extra,
-                            sp.x0_extra, sp.n_extra_p,
-                            np.flatnonzero(np.isfinite(sp.lbg)), np.flatnonzero(np.isfinite(sp.ubg)),
-                            pj, ph)
-    _CACHE[key] = out
-    return out
+    x = sp.x
+    nx, ng = x.numel(), sp.g.numel()
+    u0 = ca.SX.sym("u0", 2)
+    xe0 = ca.SX.sym("xe0", nx - 3)
+    lam = ca.SX.sym("lam", ng)
+    lag = sp.f + ca.dot(lam, sp.g) if hessian == "lagrangian" else sp.f
+    exprs = [ca.gradient(sp.f, x), ca.hessian(lag, x)[0], sp.g, ca.jacobian(sp.g, x)]
+    free0 = ca.substitute(sp.free_bound, x[:2], u0)
+    x0 = ca.vertcat(u0, free0, xe0)
+    outs = [ca.densify(ca.substitute(e, x, x0)) for e in exprs]
+    return ca.Function(name, [u0, xe0, sp.p, lam], [x0, *outs],
+                       ["u0", "xe0", "p", "lam"], ["x0", "grad", "H", "g", "J"])
+
+
+def post_function(sp: SymProgram, name: str) -> ca.Function:
+    """SX function (x, p) -> (f, b): the objective and the surrogate behaviours at x."""
+    return ca.Function(name, [sp.x, sp.p], [sp.f, sp.b], ["x", "p"], ["f", "b"])
+
+
+class Buffered:
+    """A CasADi Function evaluated through its buffer API into preallocated numpy arrays.
+
+    Calling a CasADi Function from Python converts every argument and result
+    (tens of microseconds per call); the buffer API reads and writes numpy memory
+    directly (well under a microsecond of overhead). Fill ``args[i]`` in place,
+    call, read ``res[j]``.
+    """
+
+    def __init__(self, fun: ca.Function) -> None:
+        self.fun = fun
+        self.args = [np.zeros(fun.nnz_in(i)) for i in range(fun.n_in())]
+        self.res = [np.zeros(fun.nnz_out(j)) for j in range(fun.n_out())]
+        self._buf, self._trigger = fun.buffer()
+        for i, a in enumerate(self.args):
+            self._buf.set_arg(i, memoryview(a))
+        for j, r in enumerate(self.res):
+            self._buf.set_res(j, memoryview(r))
+
+    def __call__(self) -> None:
+        """Evaluate with the current ``args`` into ``res``."""
+        self._trigger()
 
 
 def convexify(H: np.ndarray, scale: np.ndarray, margin: float) -> np.ndarray:
-    """Positive-definite version of H: eigenvalue clipping on the scaled (v, omega, free) block.
+    """Positive-definite version of H in scaled variables (eigenvalue clipping).
+
+    In the variables scaled by ``scale`` (the trust-box widths of v and omega, 1
+    for the others), ``Hs = D H D``, the symmetric 3 x 3 (v, omega, free) block is
+    eigen-decomposed and its eigenvalues below ``margin`` are raised to it; the
+    remaining variables (the method's extras, which every program uses linearly)
+    are decoupled and get ``max(Hs_ii, margin)`` on the diagonal.
 
     Args:
-        H: symmetric Hessian (nx, nx).
-        scale: variable scales (nx,) (the trust-box widths of v and omega, 1 otherwise).
+        H: Hessian (nx, nx) in the original variables.
+        scale: variable scales (nx,).
         margin: smallest eigenvalue in scaled variables.
 
     Returns:
-        The convexified Hessian; rows/columns beyond the block are decoupled from it
-        and get ``margin`` (scaled) on the diagonal.
+        The convexified Hessian (nx, nx) of the scaled variables ``dx / scale``.
+
     """
     n = H.shape[0]
     k = min(3, n)
@@ -208,9 +223,76 @@ def convexify(H: np.ndarray, scale: np.ndarray, margin: float) -> np.ndarray:
     lam, vec = np.linalg.eigh(blk)
     out[:k, :k] = (vec * np.maximum(lam, margin)) @ vec.T
     if n > k:
-        rest = np.diag(Hs)[k:]
-        out[k:, k:] = np.diag(np.maximum(rest, margin))
-    return out / scale[:, None] / scale[None, :]
+        idx = np.arange(k, n)
+        out[idx, idx] = np.maximum(np.diag(Hs)[k:], margin)
+    return out
+
+
+# ----------------------------------------------------------------------------- numeric side
+@dataclass
+class _Prog:
+    """Per-program numeric structure (shared by every back end with the same configuration)."""
+
+    qd: ca.Function
+    post: ca.Function
+    nx: int
+    ng: int
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbx: np.ndarray  # extras only
+    ubx: np.ndarray
+    xe0: np.ndarray
+    n_extra_p: int
+    rows_lo: np.ndarray
+    rows_hi: np.ndarray
+    pattern_j: np.ndarray
+    pattern_h: np.ndarray
+
+
+_CACHE: dict[Any, dict[str, _Prog]] = {}
+
+
+def build_programs(config: BackendConfig, slots: int, hessian: str) -> dict[str, _Prog]:
+    """Build (or fetch from the cache) the QP-data and post functions of every program."""
+    key = (config.method.key(), config.spec, config.sensing_range, slots, hessian)
+    if key in _CACHE:
+        return _CACHE[key]
+    out = {}
+    for name, sp in symbolic_programs(config, slots).items():
+        tag = f"{config.method.name}_{name}_{slots}"
+        qd = qp_data_function(sp, hessian, f"rti_qp_{tag}")
+        post = post_function(sp, f"rti_post_{tag}")
+        nx, ng = sp.x.numel(), sp.g.numel()
+        pj = np.zeros((ng, nx), bool)
+        r, c = ca.jacobian(sp.g, sp.x).sparsity().get_triplet()
+        pj[r, c] = True
+        ph = np.zeros((nx, nx), bool)
+        lam = ca.SX.sym("lam", ng)
+        lag = sp.f + ca.dot(lam, sp.g) if hessian == "lagrangian" else sp.f
+        r, c = ca.hessian(lag, sp.x)[0].sparsity().get_triplet()
+        ph[r, c] = True
+        xe0 = np.clip(np.zeros(nx - 3), sp.lbx_extra, sp.ubx_extra)
+        out[name] = _Prog(qd, post, nx, ng, sp.lbg, sp.ubg, sp.lbx_extra, sp.ubx_extra, xe0,
+                          sp.n_extra_p, np.flatnonzero(np.isfinite(sp.lbg)),
+                          np.flatnonzero(np.isfinite(sp.ubg)), pj, ph)
+    _CACHE[key] = out
+    return out
+
+
+def nearest_points(s: Situation, max_points: int) -> np.ndarray:
+    """The ``max_points`` points nearest the robot, nearest first."""
+    pts = s.points
+    if pts.shape[0] == 0:
+        return pts
+    order = np.argsort(np.einsum("ij,ij->i", pts, pts))[:max_points]
+    return pts[order]
+
+
+def select_points(mode: str, s: Situation, window: Any, max_points: int) -> np.ndarray:
+    """Points the back end's programs see: ``"relevant"`` (as ipopt) or ``"nearest"``."""
+    if mode == "relevant":
+        return relevant_points(s, window, max_points)
+    return nearest_points(s, max_points)
 
 
 class RTIBackend(Backend):
@@ -219,226 +301,245 @@ class RTIBackend(Backend):
     Options (``solver_options``): ``qp_solver`` (``"osqp"`` default, or any
     installed qpsolvers solver), ``hessian`` (``"objective"`` | ``"lagrangian"``),
     ``margin`` (smallest scaled eigenvalue, 1e-5), ``rho`` (elastic penalty, 1e3),
-    ``qp_options`` (keyword arguments passed through to the QP solver).
+    ``points`` (``"relevant"``: the points that can matter in the window, as the
+    ipopt back end; ``"nearest"``: the nearest ``max_points``), ``qp_options``
+    (keyword arguments passed through to the QP solver).
 
     Raises:
-        ConfigError: an unknown option value.
-        MissingDependency: (at registration) qpsolvers / osqp missing.
+        ConfigError: an unknown option or option value.
+
     """
 
     name = "rti"
-    compile_fn: Any = None
 
     def __init__(self, config: BackendConfig) -> None:
         super().__init__(config)
         import qpsolvers
 
-        opts = dict(DEFAULT_RTI_OPTIONS)
-        unknown = set(config.options) - set(opts)
-        if unknown:
-            raise ConfigError("solver_options", f"unknown rti option(s) {sorted(unknown)}; "
-                              f"known: {sorted(opts)}")
-        opts.update(config.options)
-        self.options = opts
-        qp = str(opts["qp_solver"])
+        self.options = self._options(config.options)
+        qp = str(self.options["qp_solver"])
         if qp not in qpsolvers.available_solvers:
             raise ConfigError("qp_solver", f"{qp!r} is not an installed qpsolvers solver; "
                               f"available: {sorted(qpsolvers.available_solvers)}")
+        self.qp_solver = qp
+        self.sparse = qp not in qpsolvers.dense_solvers
+        self.margin = float(self.options["margin"])
+        self.rho = float(self.options["rho"])
+        self.slots = point_slots(config.max_points)
+        self.programs = {n: build_programs(config, n, self.options["hessian"])
+                         for n in self.slots}
+        self._eval: dict[tuple[int, str], tuple[Buffered, Buffered]] = {}
+        self._lam: dict[tuple[int, str], np.ndarray] = {}
+        self._ws: dict[tuple[int, str], Any] = {}  # persistent OSQP workspaces
+
+    @staticmethod
+    def _options(user: dict[str, Any], defaults: dict[str, Any] = DEFAULT_RTI_OPTIONS
+                 ) -> dict[str, Any]:
+        unknown = set(user) - set(defaults)
+        if unknown:
+            raise ConfigError("solver_options", f"unknown option(s) {sorted(unknown)}; "
+                              f"known: {sorted(defaults)}")
+        opts = {**defaults, **user}
         if opts["hessian"] not in ("objective", "lagrangian"):
             raise ConfigError("hessian", f"must be 'objective' or 'lagrangian', got "
                               f"{opts['hessian']!r}")
-        self.qp_solver = qp
-        self.sparse = qp in qpsolvers.sparse_solvers and qp not in qpsolvers.dense_solvers
-        self.margin = float(opts["margin"])
-        self.rho = float(opts["rho"])
-        self.slots = point_slots(config.max_points)
-        self.variants = {n: build_qp(config, n, opts["hessian"], self.compile_fn)
-                         for n in self.slots}
-        self._warm: dict[tuple[Any, ...], Any] = {}
-        self._ws: dict[tuple[int, str], Any] = {}  # persistent OSQP workspaces
+        if opts["points"] not in ("relevant", "nearest"):
+            raise ConfigError("points", f"must be 'relevant' or 'nearest', got {opts['points']!r}")
+        return opts
 
     def reset(self) -> None:
-        """Forget QP warm starts and multipliers."""
-        self._warm.clear()
+        """Forget multipliers and QP warm starts (new episode)."""
+        self._lam.clear()
+        for st in self._ws.values():
+            st["y"] = None
+
+    def _evaluators(self, key: tuple[int, str], pr: _Prog) -> tuple[Buffered, Buffered]:
+        ev = self._eval.get(key)
+        if ev is None:
+            ev = self._eval[key] = (Buffered(pr.qd), Buffered(pr.post))
+        return ev
 
     # ------------------------------------------------------------------------------------------
-    def _qp(self, key: tuple[int, str], qd: _QPData, Hc: np.ndarray, grad: np.ndarray,
+    def _qp(self, key: tuple[int, str], pr: _Prog, Hc: np.ndarray, grad: np.ndarray,
             g0: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray
             ) -> tuple[np.ndarray | None, np.ndarray | None, str]:
-        """Solve the elastic QP; returns (dx and slack, multipliers of g (ng,), status)."""
-        nx = qd.nx
-        rl, rh = qd.rows_lo, qd.rows_hi
+        """Solve the elastic QP in scaled variables (y, s), dx = scale * y.
+
+        ``Hc``, ``grad``, ``J``, ``lo`` and ``hi`` are already scaled. Returns
+        ((y, s), multipliers of g (ng,), status).
+        """
+        nx = pr.nx
+        rl, rh = pr.rows_lo, pr.rows_hi
         # rows: -(J dx) - s <= g0 - lbg (lower), J dx - s <= ubg - g0 (upper)
-        Gm = np.zeros((rl.size + rh.size, nx + 1))
+        Gm = np.empty((rl.size + rh.size, nx + 1))
         Gm[: rl.size, :nx] = -J[rl]
         Gm[rl.size:, :nx] = J[rh]
         Gm[:, nx] = -1.0
-        h = np.concatenate([g0[rl] - qd.lbg[rl], qd.ubg[rh] - g0[rh]])
+        h = np.concatenate([g0[rl] - pr.lbg[rl], pr.ubg[rh] - g0[rh]])
         Pm = np.zeros((nx + 1, nx + 1))
         Pm[:nx, :nx] = Hc
         Pm[nx, nx] = self.margin
-        q = np.concatenate([grad, [self.rho]])
-        lb = np.concatenate([lo, [0.0]])
-        ub = np.concatenate([hi, [np.inf]])
+        q = np.append(grad, self.rho)
+        lb = np.append(lo, 0.0)
+        ub = np.append(hi, np.inf)
         s0 = max(0.0, float(np.max(-h))) if h.size else 0.0
         if self.qp_solver == "osqp":
-            return self._osqp(key, qd, Pm, q, Gm, h, lb, ub, s0)
+            return self._osqp(key, pr, Pm, q, Gm, h, lb, ub)
         import qpsolvers
 
         x0 = np.zeros(nx + 1)
         x0[nx] = s0
         if self.sparse:
-            import scipy.sparse as sp
+            import scipy.sparse as sps
 
-            P_, G_ = sp.csc_matrix(Pm), sp.csc_matrix(Gm)
+            P_, G_ = sps.csc_matrix(Pm), sps.csc_matrix(Gm)
         else:
             P_, G_ = Pm, Gm
         try:
             sol = qpsolvers.solve_problem(qpsolvers.Problem(P_, q, G_, h, lb=lb, ub=ub),
                                           solver=self.qp_solver, initvals=x0,
                                           **self.options["qp_options"])
-        except Exception as e:  # noqa: BLE001 - a QP solver error is a failed cycle
+        except Exception as e:  # noqa: BLE001 - a QP solver error is a failed cycle, not a crash
             return None, None, f"qp error: {type(e).__name__}: {e}"
         if not sol.found or sol.x is None or not np.isfinite(sol.x).all():
             return None, None, "qp not solved"
-        lam = np.zeros(qd.ng)
+        lam = np.zeros(pr.ng)
         if sol.z is not None:
             lam[rl] -= sol.z[: rl.size]
             lam[rh] += sol.z[rl.size:]
         return np.asarray(sol.x, float), lam, "qp solved"
 
-    def _osqp(self, key: tuple[int, str], qd: _QPData, Pm: np.ndarray, q: np.ndarray,
-              Gm: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray, s0: float
+    def _osqp(self, key: tuple[int, str], pr: _Prog, Pm: np.ndarray, q: np.ndarray,
+              Gm: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray
               ) -> tuple[np.ndarray | None, np.ndarray | None, str]:
         """OSQP with a persistent workspace per program (fixed sparsity), warm-started."""
         import osqp
-        import scipy.sparse as sp
+        import scipy.sparse as sps
 
-        nx = qd.nx
+        nx = pr.nx
         n = nx + 1
         m = Gm.shape[0]
-        st = self._ws.get(key)
-        # constraint matrix [G; I] with l <= A x <= u (G rows: -inf <= G x <= h)
+        # constraint matrix [G; I]: -inf <= G x <= h, lb <= x <= ub
         A = np.vstack([Gm, np.eye(n)])
         lo = np.concatenate([np.full(m, -np.inf), lb])
         up = np.concatenate([h, ub])
+        st = self._ws.get(key)
         if st is None:
-            rl, rh = qd.rows_lo, qd.rows_hi
+            rl, rh = pr.rows_lo, pr.rows_hi
             patG = np.zeros((m, n), bool)
-            patG[: rl.size, :nx] = qd.pattern_j[rl]
-            patG[rl.size:, :nx] = qd.pattern_j[rh]
+            patG[: rl.size, :nx] = pr.pattern_j[rl]
+            patG[rl.size:, :nx] = pr.pattern_j[rh]
             patG[:, nx] = True
             patA = np.vstack([patG, np.eye(n, dtype=bool)])
-            patP = np.zeros((n, n), bool)
-            blk = min(3, nx)
-            patP[:blk, :blk] = True
-            patP[np.arange(n), np.arange(n)] = True
-            patP[:nx, :nx] |= qd.pattern_h
+            patP = np.eye(n, dtype=bool)
+            k = min(3, nx)
+            patP[:k, :k] = True
+            patP[:nx, :nx] |= pr.pattern_h
             patP = np.triu(patP | patP.T)
-            Ai = sp.csc_matrix(patA.astype(float))
-            Pi = sp.csc_matrix(patP.astype(float))
-            Ai.sort_indices()
-            Pi.sort_indices()
-            a_rows, a_cols = _csc_coords(Ai)
-            p_rows, p_cols = _csc_coords(Pi)
-            Ai.data = A[a_rows, a_cols]
-            Pi.data = Pm[p_rows, p_cols]
+            Ai = sps.csc_matrix(patA.astype(float))
+            Pi = sps.csc_matrix(patP.astype(float))
+            a_idx, p_idx = _csc_coords(Ai), _csc_coords(Pi)
+            Ai.data = A[a_idx]
+            Pi.data = Pm[p_idx]
             solver = osqp.OSQP()
-            settings = {**OSQP_SETTINGS, **self.options["qp_options"]}
-            solver.setup(Pi, q, Ai, lo, up, **settings)
-            st = {"solver": solver, "a": (a_rows, a_cols), "p": (p_rows, p_cols)}
-            self._ws[key] = st
+            solver.setup(Pi, q, Ai, lo, up, **{**OSQP_SETTINGS, **self.options["qp_options"]})
+            st = self._ws[key] = {"solver": solver, "a": a_idx, "p": p_idx, "y": None}
         else:
             solver = st["solver"]
-            a_rows, a_cols = st["a"]
-            p_rows, p_cols = st["p"]
-            solver.update(q=q, l=lo, u=up, Px=Pm[p_rows, p_cols], Ax=A[a_rows, a_cols])
-        warm = self._warm.get(key)
-        x0 = np.zeros(n)
-        x0[nx] = s0
-        y0 = warm[1] if warm is not None and warm[1].shape[0] == m + n else np.zeros(m + n)
-        solver.warm_start(x=x0, y=y0)
+            solver.update(q=q, l=lo, u=up, Px=Pm[st["p"]], Ax=A[st["a"]])
+        y0 = st["y"] if st["y"] is not None else np.zeros(m + n)
+        solver.warm_start(x=np.zeros(n), y=y0)
         res = solver.solve()
-        ok = res.info.status_val in (1, 2)  # solved, solved inaccurate
         x = np.asarray(res.x, float)
-        if not ok or not np.isfinite(x).all():
+        if res.info.status_val not in OSQP_USABLE or not np.isfinite(x).all():
+            st["y"] = None
             return None, None, f"qp {res.info.status}"
         y = np.asarray(res.y, float)
-        self._warm[key] = (x, y)
-        rl, rh = qd.rows_lo, qd.rows_hi
-        lam = np.zeros(qd.ng)
+        st["y"] = y
+        rl, rh = pr.rows_lo, pr.rows_hi
+        lam = np.zeros(pr.ng)
         lam[rl] -= y[: rl.size]
         lam[rh] += y[rl.size: m]
         return x, lam, f"qp {res.info.status}"
+
+    def _step(self, key: tuple[int, str], pr: _Prog, u0: tuple[float, float],
+              p: np.ndarray, box: Any) -> tuple[np.ndarray | None, float, np.ndarray, str]:
+        """One RTI step of one program from u0: returns (x or None, f, b, status)."""
+        qd, post = self._evaluators(key, pr)
+        a = qd.args
+        a[0][0], a[0][1] = u0
+        a[1][:] = pr.xe0
+        a[2][:] = p
+        lam0 = self._lam.get(key)
+        a[3][:] = 0.0 if lam0 is None else lam0
+        qd()
+        x0, grad, Hf, g0, Jf = qd.res
+        nx, ng = pr.nx, pr.ng
+        H = Hf.reshape(nx, nx, order="F")
+        J = Jf.reshape(ng, nx, order="F")
+        lbx = np.concatenate([[box.v_lo, box.w_lo, 0.0], pr.lbx])
+        ubx = np.concatenate([[box.v_hi, box.w_hi, 1.0], pr.ubx])
+        scale = np.ones(nx)
+        scale[0] = max(box.v_hi - box.v_lo, 1e-6)
+        scale[1] = max(box.w_hi - box.w_lo, 1e-6)
+        Hc = convexify(H, scale, self.margin)
+        sol, lam, status = self._qp(key, pr, Hc, grad * scale, g0, J * scale[None, :],
+                                    (lbx - x0) / scale, (ubx - x0) / scale)
+        if sol is None:
+            return None, float("nan"), np.zeros(0), status
+        if lam is not None:
+            self._lam[key] = lam
+        x = np.clip(x0 + scale * sol[:nx], lbx, ubx)
+        post.args[0][:] = x
+        post.args[1][:] = p
+        post()
+        return x, float(post.res[0][0]), post.res[1].copy(), status + (
+            f", slack {sol[nx]:.1e}" if sol[nx] > 1e-6 else "")
 
     def solve(self, problem: Problem) -> BackendResult:
         """Linearise each program of the method's sequence at its warm start; one QP each."""
         t0 = time.perf_counter()
         s, box = problem.situation, problem.search_box()
         cfg = self.config
-        pts = relevant_points(s, problem.window, cfg.max_points)
+        pts = select_points(self.options["points"], s, problem.window, cfg.max_points)
         P = next(n for n in self.slots if n >= pts.shape[0])
-        built = self.variants[P]
+        progs = self.programs[P]
         p_shared = shared_parameters(cfg, s, pts, P)
-        L = cfg.sensing_range
-        state = {"iters": 0, "status": [], "slack": 0.0}
-        dv = max(box.v_hi - box.v_lo, 1e-9)
-        dw = max(box.w_hi - box.w_lo, 1e-9)
+        iters = 0
+        statuses: list[str] = []
 
         def run(name: str, warm: tuple[float, float], p_extra: np.ndarray | None) -> NLPResult:
-            qd = built[name]
-            v0, w0 = box.clip(*warm)
-            c = Candidates([v0], [w0], s)
-            free0 = float(min(c.distance[0], L) / L)
-            s0 = np.array([beh.evaluate(c)[0] for beh in cfg.behaviours])
-            xe0 = np.asarray(qd.x0_extra(s0), float) if qd.x0_extra is not None else \
-                np.zeros(qd.nx - 3)
-            x0 = np.concatenate([[v0, w0, free0], xe0])
+            nonlocal iters
+            pr = progs[name]
             p = p_shared if p_extra is None else np.concatenate([p_shared, p_extra])
-            key = (P, name)
-            warm_st = self._warm.get(("lam",) + key)
-            lam0 = warm_st if warm_st is not None else np.zeros(qd.ng)
-            grad, H, g0, J = (np.asarray(a, float) for a in qd.fun(x0, p, lam0))
-            grad, g0 = grad.reshape(-1), g0.reshape(-1)
-            lbx = np.concatenate([[box.v_lo, box.w_lo, 0.0], qd.lbx_extra])
-            ubx = np.concatenate([[box.v_hi, box.w_hi, 1.0], qd.ubx_extra])
-            scale = np.ones(qd.nx)
-            scale[0], scale[1] = dv, dw
-            Hc = convexify(H, scale, self.margin)
-            sol, lam, status = self._qp(key, qd, Hc, grad, g0, J, lbx - x0, ubx - x0)
-            state["iters"] += 1
-            state["status"].append(f"{name}: {status}")
-            if sol is None:
-                return NLPResult(v0, w0, float("nan"), False, s0, state["iters"],
+            u0 = box.clip(*warm)
+            x, f, b, status = self._step((P, name), pr, u0, p, box)
+            iters += 1
+            statuses.append(f"{name}: {status}")
+            if x is None:
+                return NLPResult(u0[0], u0[1], float("nan"), False, b, iters,
                                  status=f"{name}: {status}", converged=False)
-            x = np.clip(x0 + sol[: qd.nx], lbx, ubx)
-            slack = float(sol[qd.nx])
-            state["slack"] = max(state["slack"], slack)
-            if lam is not None:
-                self._warm[("lam",) + key] = lam
-            f, b = qd.post(x, p)
-            bv = np.asarray(b, float).reshape(-1)
-            ok = bool(np.isfinite(x).all() and np.isfinite(bv).all())
-            extra = lam[P + 1:] if lam is not None else None
-            return NLPResult(float(x[0]), float(x[1]), float(f), ok, bv, state["iters"], extra,
-                             x[3:], f"{name}: {status}", slack <= 1e-6)
+            ok = bool(np.isfinite(x).all() and np.isfinite(b).all())
+            lam = self._lam.get((P, name))
+            return NLPResult(float(x[0]), float(x[1]), f, ok, b, iters,
+                             None if lam is None else lam[P + 1:], x[3:],
+                             f"{name}: {status}", False)
 
         try:
             res = cfg.method.solve(run, problem.warm, s)
         except RuntimeError as e:  # CasADi raises RuntimeError on evaluation errors
             return BackendResult(False, time=time.perf_counter() - t0, status=f"error: {e}")
         dt = time.perf_counter() - t0
-        info = {"nlp_points": P, "converged": False, "qp_solver": self.qp_solver,
-                "elastic_slack": state["slack"]}
+        info = {"nlp_points": P, "converged": False, "qp_solver": self.qp_solver}
         if not res.success:
-            return BackendResult(False, res.v, res.omega, state["iters"], dt,
-                                 f"qp failed ({res.status})", info)
-        return BackendResult(True, res.v, res.omega, state["iters"], dt,
-                             "; ".join(state["status"]), info)
+            return BackendResult(False, res.v, res.omega, iters, dt,
+                                 f"qp failed ({'; '.join(statuses)})", info)
+        return BackendResult(True, res.v, res.omega, iters, dt, "; ".join(statuses), info)
 
 
 def _csc_coords(M: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column of every stored entry of a CSC matrix, in storage order."""
+    """(rows, columns) of every stored entry of a CSC matrix, in storage order."""
+    M.sort_indices()
     cols = np.repeat(np.arange(M.shape[1]), np.diff(M.indptr))
     return M.indices.copy(), cols
 
