@@ -1,7 +1,10 @@
-"""mobo: multi-objective behaviour fusion for robot obstacle avoidance."""
+"""mobo: multi-objective behaviour fusion for robot obstacle avoidance.
+
+The public names are listed in ``__all__``; see README.md for a tour and
+docs/formulation.md for the mathematics.
+"""
 
 from mobo.controller import Command, Controller, Observation, RobotSpec
-from mobo.geometry import arc_distance
 from mobo.exceptions import (
     ConfigError,
     MissingDependency,
@@ -11,13 +14,18 @@ from mobo.exceptions import (
     SolverNotFound,
     UnknownNameError,
 )
+from mobo.geometry import arc_distance
+from mobo.reliability import k_out_of_n
+from mobo.scenario import build_world, list_scenarios, load_scenario
+from mobo.simulate import Episode, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Command",
-    "Controller",
     "ConfigError",
+    "Controller",
+    "Episode",
     "MissingDependency",
     "MoboError",
     "Observation",
@@ -28,4 +36,9 @@ __all__ = [
     "UnknownNameError",
     "__version__",
     "arc_distance",
+    "build_world",
+    "k_out_of_n",
+    "list_scenarios",
+    "load_scenario",
+    "simulate",
 ]

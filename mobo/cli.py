@@ -17,7 +17,6 @@ from mobo.exceptions import MoboError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("mobo.demo", "run the controller on recorded observations and print a summary"),
     "reliability": (
         "mobo.reliability", "k-out-of-n reliability of the behaviour outputs (paper Fig. 7)"
     ),

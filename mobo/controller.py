@@ -137,7 +137,7 @@ class Controller:
         behaviours: behaviour instances (default: the paper's forward, heading, clearance).
         sensing_range: clearance range L [m] (default 0.8, the paper's infrared range).
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
-        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (7, 11)); the NLP searches one cell of it around the best
+        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (7, 15)); the NLP searches one cell of it around the best
             candidate (a trust region), see docs/formulation.md, section 6.
         grid_shape: (nv, nw) of the dense grid back end (default (21, 31)).
         arrive_radius: goal distance [m] below which the controller stops with status
@@ -165,7 +165,7 @@ class Controller:
         behaviours: list[Any] | None = None,
         sensing_range: float = 0.8,
         max_points: int = 64,
-        warm_grid: tuple[int, int] = (7, 11),
+        warm_grid: tuple[int, int] = (7, 15),
         grid_shape: tuple[int, int] = (21, 31),
         arrive_radius: float = 0.05,
         polish: bool = True,
@@ -231,16 +231,25 @@ class Controller:
         return s, dropped
 
     def _blocked(self, s: Any, window: Any) -> tuple[float, float]:
-        """Decelerate as hard as allowed and turn toward the freest direction."""
+        """Decelerate as hard as allowed and turn toward the freest direction.
+
+        The freest direction is the heading (of 36 around the robot) along which
+        the disc could travel furthest in a straight line; ties go to the smallest
+        turn. The turn rate is the window's extreme toward it.
+        """
         from mobo.geometry import arc_distance
 
-        spec = self.robot
-        omegas = np.linspace(-spec.omega_max, spec.omega_max, 31)
-        probe = max(0.05 * spec.v_max, 1e-3)
-        free = arc_distance(np.full_like(omegas, probe), omegas, s.points, spec.radius,
-                            self.sensing_range)
-        best = omegas[np.lexsort((np.abs(omegas), -np.round(free, 6)))[0]]
-        return window.v_lo, float(np.clip(best, window.w_lo, window.w_hi))
+        headings = np.linspace(-np.pi, np.pi, 37)[:-1]
+        c, sn = np.cos(headings), np.sin(headings)
+        px, py = s.points[:, 0], s.points[:, 1]
+        free = np.array([
+            arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
+                         self.robot.radius, self.sensing_range)
+            for ci, si in zip(c, sn, strict=True)
+        ])
+        best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
+        w = window.w_hi if best > 0 else window.w_lo if best < 0 else 0.0
+        return window.v_lo, float(np.clip(w, window.w_lo, window.w_hi))
 
     def step(self, obs: Observation) -> Command:
         """Decide the command for one control period.

@@ -1,6 +1,7 @@
 """Solver back ends, registered by name in :data:`BACKENDS`.
 
-``grid``, ``ipopt`` and ``sqp`` need only CasADi and numpy. Back ends with an
+``grid``, ``ipopt``, ``sqp`` and ``compiled`` need only CasADi and numpy
+(``compiled`` also a C compiler at run time). Back ends with an
 optional package are registered by guarded imports (:func:`register_optional`):
 when the package is missing the name stays known and looking it up raises
 :class:`~mobo.exceptions.MissingDependency` naming the pip extra.
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 
+from mobo.backends import compiled as _compiled  # noqa: F401  (registers "compiled")
 from mobo.backends import grid as _grid  # noqa: F401  (registers "grid")
 from mobo.backends import ipopt as _ipopt  # noqa: F401  (registers "ipopt")
 from mobo.backends import sqp as _sqp  # noqa: F401  (registers "sqp")

@@ -4,6 +4,7 @@ from mobo.behaviours.base import Behaviour
 from mobo.behaviours.clearance import Clearance
 from mobo.behaviours.forward import Forward
 from mobo.behaviours.heading import Heading
+from mobo.behaviours.smoothness import Smoothness
 
 
 def default_behaviours() -> list[Behaviour]:
@@ -11,4 +12,4 @@ def default_behaviours() -> list[Behaviour]:
     return [Forward(), Heading(), Clearance()]
 
 
-__all__ = ["Behaviour", "Clearance", "Forward", "Heading", "default_behaviours"]
+__all__ = ["Behaviour", "Clearance", "Forward", "Heading", "Smoothness", "default_behaviours"]

@@ -72,6 +72,7 @@ def cases() -> list[dict]:
     for g in (0.12, 0.15):  # gaps narrower than 2r = 0.16
         add(f"gap_narrow_{g}", [(0.5, -1.5, 0.5, -g / 2), (0.5, g / 2, 0.5, 1.5)], [], (3.0, 0.0),
             v=0.1, tags=["gap_narrow"])
+        out[-1]["points"] += [[0.5, -g / 2], [0.5, g / 2]]  # the gap's edges, as a fine scan sees
     add("gap_wide_0.4", [(0.5, -1.5, 0.5, -0.2), (0.5, 0.2, 0.5, 1.5)], [], (3.0, 0.0),
         v=0.1, tags=["gap_wide"])
     for side in (1, -1):
@@ -90,7 +91,8 @@ def cases() -> list[dict]:
         add(f"clutter_{i}", [], circs, (3.0, float(rng.uniform(-2, 2))),
             v=float(rng.uniform(0, 0.3)), omega=float(rng.uniform(-1, 1)), tags=["clutter"])
     add("goal_here", [], [], (0.01, 0.0), tags=["arrived"])
-    add("inside_obstacle", [], [(0.05, 0.0, 0.1)], (3.0, 0.0), tags=["inside"])
+    add("inside_obstacle", [], [], (3.0, 0.0), tags=["inside"])
+    out[-1]["points"] = [[0.03, 0.0], [0.04, 0.02], [0.5, 0.3]]  # a reading inside the disc
     return out
 
 

@@ -1,0 +1,342 @@
+"""Compiled real-time iteration: the whole RTI step in one CasADi function (``solver="compiled"``).
+
+The same step as :mod:`mobo.backends.rti` (linearise each program at its warm
+start, convexify, one elastic QP, evaluate the objective and the behaviours at
+the result), written as ONE CasADi MX function per program and per number of
+point slots:
+
+- the QP data and the post-evaluation (the SX functions of
+  :func:`mobo.backends.rti.qp_data_function` and
+  :func:`mobo.backends.rti.post_function`) are generated as C
+  (:class:`casadi.CodeGenerator`), compiled once with ``gcc -O2`` into one shared
+  library per configuration and loaded with :func:`casadi.external`. The library
+  is cached on disk under ``$MOBO_CACHE/compiled`` (default
+  ``~/.cache/mobo/compiled``), named by a hash of the generated source and the
+  compiler command, so a new process only loads it; ``compile=False`` keeps the
+  SX functions in CasADi's virtual machine (to measure what compiling buys);
+- the convexification is :func:`casadi.convexify` (eigenvalue clipping of the
+  scaled (v, omega, free) block) and the QP is a CasADi conic plugin inside the
+  same graph (``qp_solver="daqp"`` by default, a dual active-set solver; any
+  plugin of this CasADi build, e.g. ``"qrqp"``, ``"osqp"``, ``"proxqp"``);
+- the function is evaluated through CasADi's buffer API into preallocated numpy
+  arrays: one call per program, no per-call conversion.
+
+Needs a C compiler (``gcc`` or ``$CC``) when ``compile=True``; raises
+:class:`~mobo.exceptions.SolverError` at construction if the build fails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from mobo.backends.base import BACKENDS, Backend, BackendConfig, BackendResult, Problem
+from mobo.backends.ipopt import point_slots, shared_parameters
+from mobo.backends.rti import (
+    Buffered,
+    post_function,
+    qp_data_function,
+    select_points,
+    symbolic_programs,
+)
+from mobo.exceptions import ConfigError, SolverError
+from mobo.methods.base import NLPResult
+
+DEFAULT_COMPILED_OPTIONS: dict[str, Any] = {
+    "qp_solver": "daqp" if ca.has_conic("daqp") else "qrqp",
+    "hessian": "objective",
+    "margin": 1e-5,
+    "rho": 1e3,
+    "points": "nearest",
+    "compile": True,
+    "compiler": None,  # None: $CC or gcc
+    "flags": ("-O2",),
+    "cache_dir": None,  # None: $MOBO_CACHE/compiled or ~/.cache/mobo/compiled
+    "qp_options": {},
+}
+
+#: Options that keep each conic plugin quiet and non-fatal on failure.
+CONIC_QUIET: dict[str, dict[str, Any]] = {
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True}},
+    "qpoases": {"printLevel": "none"},
+}
+
+
+def cache_dir(option: str | None = None) -> Path:
+    """Directory of compiled libraries."""
+    if option is not None:
+        return Path(option)
+    base = os.environ.get("MOBO_CACHE")
+    return (Path(base) if base else Path.home() / ".cache" / "mobo") / "compiled"
+
+
+def compile_library(source: str, name: str, compiler: str | None, flags: tuple[str, ...],
+                    directory: Path) -> tuple[Path, bool]:
+    """Compile C ``source`` into a shared library cached by content hash.
+
+    Returns:
+        (path of the library, whether it was built now (False: loaded from the cache)).
+
+    Raises:
+        SolverError: no compiler or a failed compilation.
+
+    """
+    cc = compiler or os.environ.get("CC") or "gcc"
+    if shutil.which(cc) is None:
+        raise SolverError(f"compiled back end: C compiler {cc!r} not found (set $CC or the "
+                          f"'compiler' option, or use compile=False)")
+    cmd = [cc, *flags, "-fPIC", "-shared"]
+    digest = hashlib.sha256((source + "\0" + " ".join(cmd) + "\0" + ca.__version__).encode())
+    lib = directory / f"{name}-{digest.hexdigest()[:20]}.so"
+    if lib.exists():
+        return lib, False
+    directory.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        src = Path(tmp) / f"{name}.c"
+        src.write_text(source)
+        out = Path(tmp) / lib.name
+        r = subprocess.run([*cmd, str(src), "-o", str(out), "-lm"], capture_output=True,
+                           text=True, check=False)
+        if r.returncode != 0:
+            raise SolverError(f"compiled back end: {cc} failed: {r.stderr.strip()[:400]}")
+        os.replace(out, lib)  # atomic: concurrent builders never see a partial library
+    return lib, True
+
+
+def fused_step(qd: ca.Function, post: ca.Function, nx: int, ng: int, n_b: int, n_p: int,
+               lbg: np.ndarray, ubg: np.ndarray, margin: float, rho: float, conic: str,
+               conic_options: dict[str, Any], name: str) -> ca.Function:
+    """One RTI step as an MX function.
+
+    (u0, xe0, p, lam, lbx, ubx, scale) -> (x, f, b, slack, lam_g): QP data at x0,
+    eigenvalue clipping of the scaled (v, omega, free) block, the elastic QP in
+    scaled variables (see :mod:`mobo.backends.rti`), the step clipped to
+    [lbx, ubx], and f and the surrogate behaviours at the result.
+    """
+    u0, xe0 = ca.MX.sym("u0", 2), ca.MX.sym("xe0", nx - 3)
+    p, lam = ca.MX.sym("p", n_p), ca.MX.sym("lam", ng)
+    lbx, ubx, sc = ca.MX.sym("lbx", nx), ca.MX.sym("ubx", nx), ca.MX.sym("scale", nx)
+    x0, grad, Hd, g0, Jd = qd(u0, xe0, p, lam)
+    H = ca.reshape(Hd, nx, nx)
+    J = ca.reshape(Jd, ng, nx)
+    Hs = H * (sc @ sc.T)
+    k = min(3, nx)
+    blk = ca.convexify(0.5 * (Hs[:k, :k] + Hs[:k, :k].T),
+                       {"strategy": "eigen-clip", "margin": margin})
+    parts = [blk]
+    if nx > k:
+        parts.append(ca.diag(ca.fmax(ca.diag(Hs)[k:], margin)))
+    parts.append(ca.MX(ca.DM(margin)))
+    Hq = ca.diagcat(*parts)
+    q = ca.vertcat(grad * sc, rho)
+    Js = J * ca.repmat(sc.T, ng, 1)
+    rl = [int(i) for i in np.flatnonzero(np.isfinite(lbg))]
+    rh = [int(i) for i in np.flatnonzero(np.isfinite(ubg))]
+    A = ca.vertcat(ca.horzcat(Js[rl, :], ca.MX.ones(len(rl), 1)),
+                   ca.horzcat(Js[rh, :], -ca.MX.ones(len(rh), 1)))
+    lba = ca.vertcat(ca.DM(lbg[rl]) - g0[rl], -ca.inf * ca.DM.ones(len(rh), 1))
+    uba = ca.vertcat(ca.inf * ca.DM.ones(len(rl), 1), ca.DM(ubg[rh]) - g0[rh])
+    solver = ca.conic(f"{name}_qp", conic, {"h": Hq.sparsity(), "a": A.sparsity()},
+                      {"error_on_fail": False, **conic_options})
+    sol = solver(h=Hq, g=q, a=A, lba=lba, uba=uba,
+                 lbx=ca.vertcat((lbx - x0) / sc, 0.0), ubx=ca.vertcat((ubx - x0) / sc, ca.inf))
+    y = sol["x"]
+    x = ca.fmin(ca.fmax(x0 + sc * y[:nx], lbx), ubx)
+    f, b = post(x, p)
+    la = sol["lam_a"]
+    lam_g = ca.MX.zeros(ng, 1)
+    if rl:
+        lam_g[rl] = la[: len(rl)]
+    if rh:
+        lam_g[rh] = lam_g[rh] + la[len(rl):]
+    return ca.Function(name, [u0, xe0, p, lam, lbx, ubx, sc], [x, f, b, y[nx], lam_g],
+                       ["u0", "xe0", "p", "lam", "lbx", "ubx", "scale"],
+                       ["x", "f", "b", "slack", "lam_g"])
+
+
+class _Step:
+    """A fused step of one program with its buffers and numeric structure."""
+
+    def __init__(self, fun: ca.Function, nx: int, ng: int, lbx_e: np.ndarray,
+                 ubx_e: np.ndarray) -> None:
+        self.ev = Buffered(fun)
+        self.nx, self.ng = nx, ng
+        self.lbx_e, self.ubx_e = lbx_e, ubx_e
+        self.xe0 = np.clip(np.zeros(nx - 3), lbx_e, ubx_e)
+        self.lam: np.ndarray | None = None
+
+
+_BUILT: dict[Any, tuple[dict[int, dict[str, Any]], dict[str, Any]]] = {}
+
+
+def build_steps(config: BackendConfig, opts: dict[str, Any]
+                ) -> tuple[dict[int, dict[str, tuple[ca.Function, np.ndarray, np.ndarray]]],
+                           dict[str, Any]]:
+    """The fused step functions of every program and slot count (cached per configuration).
+
+    Returns:
+        ({slots: {program: (function, lower, upper bounds of the extras)}}, build info:
+        library path, whether it was built now, times [s]).
+
+    """
+    key = (config.method.key(), config.spec, config.sensing_range, config.max_points,
+           tuple(sorted((k, repr(v)) for k, v in opts.items())))
+    if key in _BUILT:
+        return _BUILT[key]
+    t0 = time.perf_counter()
+    slots = point_slots(config.max_points)
+    syms = {P: symbolic_programs(config, P) for P in slots}
+    base = f"mobo_{config.method.name}"
+    sx: dict[tuple[int, str], tuple[ca.Function, ca.Function]] = {}
+    for P, progs in syms.items():
+        for name, sp in progs.items():
+            tag = f"{base}_{name}_{P}"
+            sx[(P, name)] = (qp_data_function(sp, opts["hessian"], f"{tag}_qd"),
+                             post_function(sp, f"{tag}_post"))
+    info: dict[str, Any] = {"compiled": bool(opts["compile"]), "library": None, "built": False}
+    funs = sx
+    if opts["compile"]:
+        cg = ca.CodeGenerator(f"{base}.c", {"with_header": False})
+        for qd, post in sx.values():
+            cg.add(qd)
+            cg.add(post)
+        t1 = time.perf_counter()
+        lib, built = compile_library(cg.dump(), base, opts["compiler"], tuple(opts["flags"]),
+                                     cache_dir(opts["cache_dir"]))
+        info.update(library=str(lib), built=built, compile_time=time.perf_counter() - t1)
+        funs = {k: (ca.external(qd.name(), str(lib)), ca.external(post.name(), str(lib)))
+                for k, (qd, post) in sx.items()}
+    conic = str(opts["qp_solver"])
+    copts = {**CONIC_QUIET.get(conic, {}), **opts["qp_options"]}
+    out: dict[int, dict[str, tuple[ca.Function, np.ndarray, np.ndarray]]] = {}
+    for P, progs in syms.items():
+        out[P] = {}
+        for name, sp in progs.items():
+            qd, post = funs[(P, name)]
+            fun = fused_step(qd, post, sp.x.numel(), sp.g.numel(), sp.b.numel(), sp.p.numel(),
+                             sp.lbg, sp.ubg, float(opts["margin"]), float(opts["rho"]), conic,
+                             copts, f"{base}_{name}_{P}_step")
+            out[P][name] = (fun, sp.lbx_extra, sp.ubx_extra)
+    info["build_time"] = time.perf_counter() - t0
+    _BUILT[key] = (out, info)
+    return out, info
+
+
+class CompiledBackend(Backend):
+    """The RTI step fused into one CasADi function per program, its SX parts compiled to C.
+
+    Options (``solver_options``): ``qp_solver`` (a CasADi conic plugin; ``"daqp"``
+    default when this CasADi build has it, else ``"qrqp"``), ``hessian``,
+    ``margin``, ``rho`` (as :class:`~mobo.backends.rti.RTIBackend`), ``points``
+    (``"nearest"`` default, or ``"relevant"``), ``compile`` (True: generated C;
+    False: CasADi's virtual machine), ``compiler`` (default ``$CC`` or ``gcc``),
+    ``flags`` (default ``("-O2",)``), ``cache_dir``, ``qp_options`` (passed to
+    the conic plugin).
+
+    Raises:
+        ConfigError: an unknown option or value, or a conic plugin this CasADi lacks.
+        SolverError: the C build failed.
+
+    """
+
+    name = "compiled"
+
+    def __init__(self, config: BackendConfig) -> None:
+        super().__init__(config)
+        unknown = set(config.options) - set(DEFAULT_COMPILED_OPTIONS)
+        if unknown:
+            raise ConfigError("solver_options", f"unknown option(s) {sorted(unknown)}; "
+                              f"known: {sorted(DEFAULT_COMPILED_OPTIONS)}")
+        opts = {**DEFAULT_COMPILED_OPTIONS, **config.options}
+        if not ca.has_conic(str(opts["qp_solver"])):
+            raise ConfigError("qp_solver", f"CasADi has no conic plugin {opts['qp_solver']!r}")
+        if opts["hessian"] not in ("objective", "lagrangian"):
+            raise ConfigError("hessian", f"must be 'objective' or 'lagrangian', got "
+                              f"{opts['hessian']!r}")
+        if opts["points"] not in ("relevant", "nearest"):
+            raise ConfigError("points", f"must be 'relevant' or 'nearest', got {opts['points']!r}")
+        self.options = opts
+        self.slots = point_slots(config.max_points)
+        funs, self.build_info = build_steps(config, opts)
+        self.steps: dict[int, dict[str, _Step]] = {}
+        for P, named in funs.items():
+            self.steps[P] = {}
+            for name, (fun, lbx_e, ubx_e) in named.items():
+                nx = fun.nnz_in(0) + fun.nnz_in(1) + 1  # u0 (2) + extras (nx - 3) + free
+                self.steps[P][name] = _Step(fun, nx, fun.nnz_in(3), lbx_e, ubx_e)
+
+    def reset(self) -> None:
+        """Forget the multipliers (new episode)."""
+        for named in self.steps.values():
+            for st in named.values():
+                st.lam = None
+
+    def solve(self, problem: Problem) -> BackendResult:
+        """One fused RTI step per program of the method's sequence."""
+        t0 = time.perf_counter()
+        s, box = problem.situation, problem.search_box()
+        cfg = self.config
+        pts = select_points(self.options["points"], s, problem.window, cfg.max_points)
+        P = next(n for n in self.slots if n >= pts.shape[0])
+        steps = self.steps[P]
+        p_shared = shared_parameters(cfg, s, pts, P)
+        n_shared = p_shared.shape[0]
+        scale = (max(box.v_hi - box.v_lo, 1e-6), max(box.w_hi - box.w_lo, 1e-6))
+        iters = 0
+        statuses: list[str] = []
+
+        def run(name: str, warm: tuple[float, float], p_extra: np.ndarray | None) -> NLPResult:
+            nonlocal iters
+            st = steps[name]
+            a = st.ev.args
+            u0 = box.clip(*warm)
+            a[0][0], a[0][1] = u0
+            a[1][:] = st.xe0
+            a[2][:n_shared] = p_shared
+            if p_extra is not None:
+                a[2][n_shared:] = p_extra
+            a[3][:] = 0.0 if st.lam is None else st.lam
+            a[4][:3] = (box.v_lo, box.w_lo, 0.0)
+            a[4][3:] = st.lbx_e
+            a[5][:3] = (box.v_hi, box.w_hi, 1.0)
+            a[5][3:] = st.ubx_e
+            a[6][:] = 1.0
+            a[6][0], a[6][1] = scale
+            st.ev()
+            x, f, b, slack, lam = st.ev.res
+            iters += 1
+            ok = bool(np.isfinite(x).all() and np.isfinite(b).all() and np.isfinite(f[0]))
+            status = f"{name}: qp {'step' if ok else 'failed'}" + (
+                f", slack {slack[0]:.1e}" if ok and slack[0] > 1e-6 else "")
+            statuses.append(status)
+            if not ok:
+                st.lam = None
+                return NLPResult(u0[0], u0[1], float("nan"), False, b.copy(), iters,
+                                 status=status, converged=False)
+            st.lam = lam.copy()
+            return NLPResult(float(x[0]), float(x[1]), float(f[0]), True, b.copy(), iters,
+                             st.lam[P + 1:], x[3:].copy(), status, False)
+
+        try:
+            res = cfg.method.solve(run, problem.warm, s)
+        except RuntimeError as e:  # CasADi raises RuntimeError on evaluation errors
+            return BackendResult(False, time=time.perf_counter() - t0, status=f"error: {e}")
+        dt = time.perf_counter() - t0
+        info = {"nlp_points": P, "converged": False, "qp_solver": self.options["qp_solver"]}
+        if not res.success:
+            return BackendResult(False, res.v, res.omega, iters, dt,
+                                 f"qp failed ({'; '.join(statuses)})", info)
+        return BackendResult(True, res.v, res.omega, iters, dt, "; ".join(statuses), info)
+
+
+BACKENDS.add("compiled", CompiledBackend)
