@@ -118,7 +118,7 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
 
 
 #: Exact polish of the NLP command: step scales per round and rounds.
-POLISH_LEVELS = 10
+POLISH_LEVELS = 7
 POLISH_ROUNDS = 8
 
 #: Statuses a command can carry (see docs/formulation.md, section 7).

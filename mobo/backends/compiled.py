@@ -201,7 +201,7 @@ def build_steps(config: BackendConfig, opts: dict[str, Any]
     for P, progs in syms.items():
         for name, sp in progs.items():
             tag = f"{base}_{name}_{P}"
-            sx[(P, name)] = (qp_data_function(sp, opts["hessian"], f"{tag}_qd"),
+            sx[(P, name)] = (qp_data_function(config, sp, opts["hessian"], f"{tag}_qd"),
                              post_function(sp, f"{tag}_post"))
     info: dict[str, Any] = {"compiled": bool(opts["compile"]), "library": None, "built": False}
     funs = sx

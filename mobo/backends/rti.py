@@ -84,9 +84,11 @@ class SymProgram:
         x: all variables (v, omega, free, extras).
         p: all parameters (shared, then the program's own).
         f: objective.
-        g: constraints (per-point surrogate rows, admissibility, the program's rows).
+        g: constraints: ``slots`` per-point surrogate rows ``D~_i / L - free``, then
+            ``g_rest``.
+        g_rest: the admissibility row and the program's own rows (no point enters them).
         b: behaviour expressions (n,).
-        free_bound: min_i D~_i / L, the surrogate free fraction (depends on v, omega, p).
+        slots: number of point slots.
         lbg: lower bounds of g.
         ubg: upper bounds of g.
         lbx_extra: lower bounds of the extras.
@@ -99,8 +101,9 @@ class SymProgram:
     p: Any
     f: Any
     g: Any
+    g_rest: Any
     b: Any
-    free_bound: Any
+    slots: int
     lbg: np.ndarray
     ubg: np.ndarray
     lbx_extra: np.ndarray
@@ -125,22 +128,20 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
         pieces.append(s)
     p_shared = ca.vertcat(*pieces)
     pts = params["points"]
-    g_shared = [2.0 * spec.a_brake * L * z - v * v]
-    free_bound = ca.SX(1.0)
+    g_points = []
     if P:
-        d = surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L) / L
-        g_shared.insert(0, d - z)
-        free_bound = ca.fmin(1.0, ca.fmax(0.0, ca.mmin(d)))
+        g_points = [surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L) / L - z]
+    adm = 2.0 * spec.a_brake * L * z - v * v
     sym = SymbolicCandidate(v, w, z, params, spec, L)
     b = [beh.expression(sym) for beh in config.behaviours]
     out = {}
     for name, prog in config.method.programs(b, sym).items():
         xe = prog.x if prog.x is not None else ca.SX(0, 1)
         pe = prog.p if prog.p is not None else ca.SX(0, 1)
-        g = ca.vertcat(*g_shared, *prog.g) if prog.g else ca.vertcat(*g_shared)
+        g_rest = ca.vertcat(adm, *prog.g)
         out[name] = SymProgram(
-            ca.vertcat(v, w, z, xe), ca.vertcat(p_shared, pe), prog.f, g, ca.vertcat(*b),
-            free_bound,
+            ca.vertcat(v, w, z, xe), ca.vertcat(p_shared, pe), prog.f,
+            ca.vertcat(*g_points, g_rest), g_rest, ca.vertcat(*b), P,
             np.concatenate([np.zeros(P), [0.0], np.asarray(prog.lbg, float)]),
             np.concatenate([np.full(P, np.inf), [np.inf], np.asarray(prog.ubg, float)]),
             np.asarray(prog.lbx, float).reshape(-1), np.asarray(prog.ubx, float).reshape(-1),
@@ -148,23 +149,65 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
     return out
 
 
-def qp_data_function(sp: SymProgram, hessian: str, name: str) -> ca.Function:
-    """SX function (u0, xe0, p, lam) -> (x0, grad_f, H, g, J) at x0 = (u0, free0(u0), xe0).
+def point_function(config: BackendConfig, hessian: bool) -> ca.Function:
+    """SX function (v, omega, x, y) -> (d, grad d[, Hessian d]) of one point's surrogate row.
 
-    ``H`` and ``J`` are dense, column-major. ``hessian`` is ``"objective"`` (the
-    multipliers ``lam`` are ignored) or ``"lagrangian"`` (Hessian of f + lam' g).
+    ``d = D~(v, omega; x, y) / L``; the gradient is over (v, omega) (2,), the Hessian
+    (2 x 2, column-major) only when ``hessian``.
     """
+    v, w, x, y = (ca.SX.sym(n) for n in ("v", "omega", "x", "y"))
+    u = ca.vertcat(v, w)
+    d = surrogate_point_distance(v, w, x, y, config.spec.radius, config.sensing_range) \
+        / config.sensing_range
+    outs = [d, ca.gradient(d, u)]
+    if hessian:
+        outs.append(ca.reshape(ca.densify(ca.hessian(d, u)[0]), 4, 1))
+    return ca.Function("mobo_point", [v, w, x, y], outs)
+
+
+def qp_data_function(config: BackendConfig, sp: SymProgram, hessian: str,
+                     name: str) -> ca.Function:
+    """MX function (u0, xe0, p, lam) -> (x0, grad_f, H, g, J) at x0 = (u0, free0, xe0).
+
+    ``free0 = clip(min_i D~_i(u0) / L, 0, 1)``. The per-point rows come from one
+    small SX function (:func:`point_function`) mapped over the slots (so the
+    generated code does not grow with the number of points); the objective and the
+    other rows from an SX function of (x, p). ``H`` and ``J`` are dense,
+    column-major. ``hessian`` is ``"objective"`` (``lam`` ignored) or
+    ``"lagrangian"`` (Hessian of f + lam' g).
+    """
+    P = sp.slots
     x = sp.x
     nx, ng = x.numel(), sp.g.numel()
-    u0 = ca.SX.sym("u0", 2)
-    xe0 = ca.SX.sym("xe0", nx - 3)
-    lam = ca.SX.sym("lam", ng)
-    lag = sp.f + ca.dot(lam, sp.g) if hessian == "lagrangian" else sp.f
-    exprs = [ca.gradient(sp.f, x), ca.hessian(lag, x)[0], sp.g, ca.jacobian(sp.g, x)]
-    free0 = ca.substitute(sp.free_bound, x[:2], u0)
+    lag = hessian == "lagrangian"
+    lam_r = ca.SX.sym("lam", ng - P)
+    ell = sp.f + ca.dot(lam_r, sp.g_rest) if lag else sp.f
+    rest = ca.Function(f"{name}_rest", [x, sp.p, lam_r],
+                       [ca.densify(ca.gradient(sp.f, x)), ca.densify(ca.hessian(ell, x)[0]),
+                        ca.densify(sp.g_rest), ca.densify(ca.jacobian(sp.g_rest, x))])
+    u0 = ca.MX.sym("u0", 2)
+    xe0 = ca.MX.sym("xe0", nx - 3)
+    p = ca.MX.sym("p", sp.p.numel())
+    lam = ca.MX.sym("lam", ng)
+    if P:
+        pm = point_function(config, lag).map(f"{name}_points", "serial", P, [0, 1], [])
+        outs = pm(u0[0], u0[1], p[:P].T, p[P:2 * P].T)
+        d, dd = outs[0].T, outs[1].T  # (P, 1), (P, 2)
+        free0 = ca.fmin(1.0, ca.fmax(0.0, ca.mmin(d)))
+    else:
+        free0 = ca.MX(1.0)
     x0 = ca.vertcat(u0, free0, xe0)
-    outs = [ca.densify(ca.substitute(e, x, x0)) for e in exprs]
-    return ca.Function(name, [u0, xe0, sp.p, lam], [x0, *outs],
+    grad, H, g_r, J_r = rest(x0, p, lam[P:])
+    if P:
+        g = ca.vertcat(d - free0, g_r)
+        J = ca.vertcat(ca.horzcat(dd, -ca.MX.ones(P, 1), ca.MX.zeros(P, nx - 3)), J_r)
+        if lag:
+            hv = outs[2] @ lam[:P]  # (4, 1): sum_i lam_i Hessian_i, column-major 2 x 2
+            H = H + ca.diagcat(ca.reshape(hv, 2, 2), ca.MX.zeros(nx - 2, nx - 2))
+    else:
+        g, J = g_r, J_r
+    return ca.Function(name, [u0, xe0, p, lam],
+                       [x0, grad, ca.densify(H), ca.densify(g), ca.densify(J)],
                        ["u0", "xe0", "p", "lam"], ["x0", "grad", "H", "g", "J"])
 
 
@@ -260,7 +303,7 @@ def build_programs(config: BackendConfig, slots: int, hessian: str) -> dict[str,
     out = {}
     for name, sp in symbolic_programs(config, slots).items():
         tag = f"{config.method.name}_{name}_{slots}"
-        qd = qp_data_function(sp, hessian, f"rti_qp_{tag}")
+        qd = qp_data_function(config, sp, hessian, f"rti_qp_{tag}")
         post = post_function(sp, f"rti_post_{tag}")
         nx, ng = sp.x.numel(), sp.g.numel()
         pj = np.zeros((ng, nx), bool)
