@@ -142,10 +142,16 @@ def fused_step(qd: ca.Function, post: ca.Function, nx: int, ng: int, n_b: int, n
     Js = J * ca.repmat(sc.T, ng, 1)
     rl = [int(i) for i in np.flatnonzero(np.isfinite(lbg))]
     rh = [int(i) for i in np.flatnonzero(np.isfinite(ubg))]
-    A = ca.vertcat(ca.horzcat(Js[rl, :], ca.MX.ones(len(rl), 1)),
-                   ca.horzcat(Js[rh, :], -ca.MX.ones(len(rh), 1)))
-    lba = ca.vertcat(ca.DM(lbg[rl]) - g0[rl], -ca.inf * ca.DM.ones(len(rh), 1))
-    uba = ca.vertcat(ca.inf * ca.DM.ones(len(rl), 1), ca.DM(ubg[rh]) - g0[rh])
+    rows, lba, uba = [], [], []
+    if rl:  # J dx + s >= lbg - g0
+        rows.append(ca.horzcat(Js[rl, :], ca.MX.ones(len(rl), 1)))
+        lba.append(ca.DM(lbg[rl]) - g0[rl])
+        uba.append(ca.MX(ca.DM.inf(len(rl), 1)))
+    if rh:  # J dx - s <= ubg - g0
+        rows.append(ca.horzcat(Js[rh, :], -ca.MX.ones(len(rh), 1)))
+        lba.append(ca.MX(-ca.DM.inf(len(rh), 1)))
+        uba.append(ca.DM(ubg[rh]) - g0[rh])
+    A, lba, uba = ca.vertcat(*rows), ca.vertcat(*lba), ca.vertcat(*uba)
     solver = ca.conic(f"{name}_qp", conic, {"h": Hq.sparsity(), "a": A.sparsity()},
                       {"error_on_fail": False, **conic_options})
     sol = solver(h=Hq, g=q, a=A, lba=lba, uba=uba,

@@ -391,10 +391,13 @@ class RTIBackend(Backend):
         return opts
 
     def reset(self) -> None:
-        """Forget multipliers and QP warm starts (new episode)."""
+        """Forget multipliers and QP warm starts (new episode).
+
+        The OSQP workspaces are dropped too (their adapted ADMM step size is state):
+        after ``reset`` the same observations give bit-identical commands.
+        """
         self._lam.clear()
-        for st in self._ws.values():
-            st["y"] = None
+        self._ws.clear()
 
     def _evaluators(self, key: tuple[int, str], pr: _Prog) -> tuple[Buffered, Buffered]:
         ev = self._eval.get(key)
@@ -492,7 +495,7 @@ class RTIBackend(Backend):
             solver.update(q=q, l=lo, u=up, Px=Pm[st["p"]], Ax=A[st["a"]])
         y0 = st["y"] if st["y"] is not None else np.zeros(m + n)
         solver.warm_start(x=np.zeros(n), y=y0)
-        res = solver.solve()
+        res = solver.solve(raise_error=False)
         x = np.asarray(res.x, float)
         if res.info.status_val not in OSQP_USABLE or not np.isfinite(x).all():
             st["y"] = None

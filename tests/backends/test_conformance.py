@@ -1,0 +1,160 @@
+"""Conformance of every registered back end on recorded cycles (issue 4, part 1).
+
+Parametrised over ``BACKENDS.names()`` x the four methods. The cycles are every
+4th of ``tests/regression/cycles.json`` (closed-loop 64-beam scans, 130 cycles);
+each is replayed through a :class:`mobo.Controller` with the recorded previous
+command, the way ``solvers/compare.py`` replays the scenario cycles.
+
+Gap thresholds (share of decided cycles whose exact objective is within 1e-3 of
+the 61 x 91 dense-grid optimum), per back end:
+
+- ``ipopt``, ``sqp``, ``rti``, ``compiled``: 0.99 (the issue's bar). These back ends
+  claim exactness through the controller's pipeline (NLP or QP step from the
+  coarse-grid warm start, exact safeguard, exact polish);
+- ``grid``: 0.90. The grid back end is exact on its own 21 x 31 lattice only; its
+  gap to the 61 x 91 reference is a resolution effect (the lattice is 3x coarser
+  in each axis), measured at 0.95-1.00 per method on this set.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mobo import Controller, Observation
+from mobo.backends import BACKENDS
+from mobo.backends.base import exact_select
+from mobo.controller import STATUSES
+from mobo.geometry import arc_distance
+from mobo.window import Window
+from tests.conftest import METHOD_NAMES, ROBOT
+
+CYCLES = json.loads((Path(__file__).parents[1] / "regression" / "cycles.json").read_text())[::4]
+REF_GRID = (61, 91)
+GAP_TOL = 1e-3
+#: Required share of decided cycles within GAP_TOL of the dense grid (see the module docstring).
+THRESHOLD = {"grid": 0.90}
+DEFAULT_THRESHOLD = 0.99
+UNDECIDED = ("arrived", "blocked")
+
+
+def backend_names() -> list[str]:
+    names = BACKENDS.names()
+    if "compiled" in names and shutil.which("gcc") is None:
+        names.remove("compiled")  # needs a C compiler
+    return names
+
+
+def observation(c: dict) -> Observation:
+    return Observation(points=np.array(c["points"], float).reshape(-1, 2), goal=c["goal"],
+                       v=c["v"], omega=c["omega"])
+
+
+_RUNS: dict[tuple[str, str], list] = {}
+_REFS: dict[str, list] = {}
+
+
+def replay(backend: str, method: str) -> list:
+    """(cycle, command, controller) for every cycle, cached for the module."""
+    key = (backend, method)
+    if key not in _RUNS:
+        ctrl = Controller(ROBOT, method=method, solver=backend)
+        out = []
+        for c in CYCLES:
+            ctrl._prev = tuple(c["prev"])  # replay: the state the recorded cycle started from
+            out.append((c, ctrl.step(observation(c)), ctrl))
+        _RUNS[key] = out
+    return _RUNS[key]
+
+
+def reference(method: str) -> list:
+    """Exact scores of the dense-grid optimum per cycle (None if nothing is admissible)."""
+    if method not in _REFS:
+        ctrl = Controller(ROBOT, method=method, solver="grid")
+        refs = []
+        for c in CYCLES:
+            ctrl._prev = tuple(c["prev"])
+            s, _ = ctrl._situation(observation(c))
+            win = Window.around(ROBOT, s.v, s.omega)
+            v, w = win.grid(*REF_GRID)
+            pv, pw = win.clip(*c["prev"])
+            k, _, scores, _ = exact_select(ctrl.method, s, np.append(v, pv), np.append(w, pw))
+            refs.append(None if k < 0 else scores[k])
+        _REFS[method] = refs
+    return _REFS[method]
+
+
+PAIRS = [(b, m) for b in backend_names() for m in METHOD_NAMES]
+
+
+@pytest.mark.parametrize(("backend", "method"), PAIRS)
+def test_command_finite_inside_limits_and_window(backend, method):
+    """Every command is finite, inside the robot's limits and inside the dynamic window."""
+    for c, cmd, _ in replay(backend, method):
+        assert math.isfinite(cmd.v) and math.isfinite(cmd.omega)
+        assert 0.0 <= cmd.v <= ROBOT.v_max
+        assert -ROBOT.omega_max <= cmd.omega <= ROBOT.omega_max
+        win = Window.around(ROBOT, c["v"], c["omega"])
+        assert win.v_lo - 1e-12 <= cmd.v <= win.v_hi + 1e-12
+        assert win.w_lo - 1e-12 <= cmd.omega <= win.w_hi + 1e-12
+
+
+@pytest.mark.parametrize(("backend", "method"), PAIRS)
+def test_decided_commands_are_exactly_admissible(backend, method):
+    """A decided command can brake before the obstacle on its arc: v <= sqrt(2 a D) (exact D)."""
+    for c, cmd, _ in replay(backend, method):
+        if cmd.status in UNDECIDED:
+            continue
+        pts = np.array(c["points"], float).reshape(-1, 2)
+        d = float(arc_distance(cmd.v, cmd.omega, pts, ROBOT.radius, 0.8))
+        assert cmd.v <= math.sqrt(2.0 * ROBOT.a_brake * d) + 1e-9, (cmd.v, d, cmd.status)
+
+
+@pytest.mark.parametrize(("backend", "method"), PAIRS)
+def test_status_and_no_fallback(backend, method):
+    """Statuses are known, the back end reports its own status, and it rarely falls back."""
+    runs = replay(backend, method)
+    fallbacks = 0
+    for _, cmd, _ in runs:
+        assert cmd.status in STATUSES
+        if "backend_status" in cmd.diagnostics:
+            assert isinstance(cmd.diagnostics["backend_status"], str)
+            assert cmd.diagnostics["backend_time"] >= 0.0
+        fallbacks += cmd.status == "fallback"
+    assert fallbacks <= 0.01 * len(runs), f"{fallbacks} fallbacks"
+
+
+@pytest.mark.parametrize(("backend", "method"), PAIRS)
+def test_gap_to_dense_grid(backend, method):
+    """The share of decided cycles within 1e-3 of the 61 x 91 grid meets the back end's bar."""
+    gaps = []
+    for (_, cmd, ctrl), ref in zip(replay(backend, method), reference(method), strict=True):
+        if cmd.status in UNDECIDED or ref is None:
+            continue
+        mine = np.array([cmd.scores[b.name] for b in ctrl.behaviours])
+        gaps.append(ctrl.method.gap(mine, ref))
+    g = np.array(gaps)
+    assert g.size >= 100
+    share = float(np.mean(g <= GAP_TOL))
+    bar = THRESHOLD.get(backend, DEFAULT_THRESHOLD)
+    assert share >= bar, f"{backend}/{method}: {share:.3f} within 1e-3 (bar {bar}), worst {g.max()}"
+
+
+@pytest.mark.parametrize("backend", backend_names())
+def test_deterministic_after_reset(backend):
+    """The same cycles after reset() (and in a fresh controller) give bit-identical commands."""
+    seq = CYCLES[:25]
+
+    def run(ctrl):
+        ctrl.reset()
+        return [(cmd.v, cmd.omega, cmd.status) for cmd in map(ctrl.step, map(observation, seq))]
+
+    a = Controller(ROBOT, method="iwgp", solver=backend)
+    first = run(a)
+    assert run(a) == first
+    assert run(Controller(ROBOT, method="iwgp", solver=backend)) == first
