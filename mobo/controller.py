@@ -5,6 +5,7 @@ Everything here is in SI units: metres, seconds, radians, robot frame (x forward
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -117,6 +118,9 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
     return np.ascontiguousarray(arr[ok]), int((~ok).sum())
 
 
+#: Default safety margin added to the robot radius in the clearance geometry [m].
+DEFAULT_SAFETY_MARGIN = 0.0
+
 #: Exact polish of the NLP command: step scales per round and rounds.
 POLISH_LEVELS = 7
 POLISH_ROUNDS = 8
@@ -143,6 +147,9 @@ class Controller:
         arrive_radius: goal distance [m] below which the controller stops with status
             ``"arrived"`` (default 0.05).
         polish: refine the NLP command by an exact compass search (default True).
+        safety_margin: added to ``robot.radius`` in the clearance and admissibility
+            geometry [m] (default :data:`DEFAULT_SAFETY_MARGIN`); the paper uses the bare
+            radius, which lets arcs graze obstacles within sensor noise.
         window_center: ``"measured"`` (default: the dynamic window is centred on the
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
@@ -170,6 +177,7 @@ class Controller:
         arrive_radius: float = 0.05,
         polish: bool = True,
         window_center: str = "measured",
+        safety_margin: float = DEFAULT_SAFETY_MARGIN,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -180,6 +188,9 @@ class Controller:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
+        self.safety_margin = _positive("safety_margin", safety_margin, allow_zero=True)
+        # the disc the clearance geometry uses: the robot inflated by the safety margin
+        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
         self.sensing_range = _positive("sensing_range", sensing_range)
         self.arrive_radius = _positive("arrive_radius", arrive_radius, allow_zero=True)
         self.polish = bool(polish)
@@ -202,7 +213,7 @@ class Controller:
         factory = BACKENDS.get(solver)
         self.warm_grid = (int(warm_grid[0]), int(warm_grid[1]))
         self.config = BackendConfig(
-            robot, self.method, self.sensing_range, int(max_points),
+            self.geometry_spec, self.method, self.sensing_range, int(max_points),
             (int(grid_shape[0]), int(grid_shape[1])), dict(solver_options or {}),
         )
         self.backend = factory(self.config)
@@ -227,7 +238,7 @@ class Controller:
             if not isinstance(val, (int, float, np.floating, np.integer)) or not math.isfinite(val):
                 raise ConfigError(name, f"must be a finite number, got {val!r}")
         s = Situation(pts, goal, float(obs.v), float(obs.omega), self._prev[0], self._prev[1],
-                      self.robot, self.sensing_range)
+                      self.geometry_spec, self.sensing_range)
         return s, dropped
 
     def _blocked(self, s: Any, window: Any) -> tuple[float, float]:
@@ -244,7 +255,7 @@ class Controller:
         px, py = s.points[:, 0], s.points[:, 1]
         free = np.array([
             arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
-                         self.robot.radius, self.sensing_range)
+                         self.geometry_spec.radius, self.sensing_range)
             for ci, si in zip(c, sn, strict=True)
         ])
         best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
