@@ -1,4 +1,4 @@
-"""The controller API: :class:`RobotSpec`, :class:`Observation`, :class:`Command`, :class:`Controller`.
+"""The controller API: RobotSpec, Observation, Command and Controller.
 
 Everything here is in SI units: metres, seconds, radians, robot frame (x forward, y left).
 """
@@ -141,8 +141,9 @@ class Controller:
         behaviours: behaviour instances (default: the paper's forward, heading, clearance).
         sensing_range: clearance range L [m] (default 0.8, the paper's infrared range).
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
-        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default (7, 15)); the NLP searches one cell of it around the best
-            candidate (a trust region), see docs/formulation.md, section 6.
+        warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default
+            (7, 15)); the NLP searches one cell of it around the best candidate (a trust
+            region), see docs/formulation.md, section 6.
         grid_shape: (nv, nw) of the dense grid back end (default (21, 31)).
         arrive_radius: goal distance [m] below which the controller stops with status
             ``"arrived"`` (default 0.05).
@@ -154,6 +155,11 @@ class Controller:
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
             e.g. the snake's gait-cycle average).
+        budget: wall-time budget of one ``step`` [s]; ``"auto"`` (default) is half the
+            control period, ``None`` disables it (reproducible runs: the closed loop
+            uses ``None``). With a budget the back end runs in a worker thread and
+            ``step`` returns the best exact candidate found so far, status ``"late"``,
+            when the back end has not answered in time; the polish stops early.
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
@@ -161,6 +167,7 @@ class Controller:
     Raises:
         UnknownNameError: an unknown method or solver name (with "did you mean").
         MissingDependency: a known back end whose optional package is missing.
+
     """
 
     def __init__(
@@ -178,6 +185,7 @@ class Controller:
         polish: bool = True,
         window_center: str = "measured",
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
+        budget: float | str | None = "auto",
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -218,11 +226,19 @@ class Controller:
         )
         self.backend = factory(self.config)
         self._fallback = BACKENDS.get("grid")(self.config) if solver != "grid" else self.backend
+        if budget == "auto":
+            budget = 0.5 * robot.period
+        self.budget = None if budget is None else _positive("budget", budget)
+        self._executor: Any = None
+        self._pending: Any = None
+        self._grid_time = 0.002  # running estimates used to respect the budget [s]
+        self._round_time = 0.0002
         self.reset()
 
     def reset(self) -> None:
         """Start a new episode: forget the previous command and warm starts."""
         self._prev = (0.0, 0.0)
+        self._pending = None
         self.backend.reset()
 
     # ------------------------------------------------------------------------------------------
@@ -270,10 +286,13 @@ class Controller:
 
         Returns:
             The command; always finite and inside the limits. Solver failures never
-            raise: the grid result is used with status ``"fallback"``.
+            raise: the chain is back end -> dense grid -> best coarse candidate (status
+            ``"fallback"``); past the budget the best candidate so far (``"late"``);
+            nothing admissible: braking toward the freest direction (``"blocked"``).
 
         Raises:
             ConfigError: the observation is malformed (non-finite goal or velocity, wrong shape).
+
         """
         import time
 
@@ -301,18 +320,16 @@ class Controller:
         if self.method.keeps_previous(scores[-1], bool(ok[-1])):
             return self._finish(s, pv, pw, "satisficed", t0, diag)
         warm = (float(vg[i0]), float(wg[i0]))
-        status = "ok"
-        try:
-            trust = ((window.v_hi - window.v_lo) / (self.warm_grid[0] - 1),
-                     (window.w_hi - window.w_lo) / (self.warm_grid[1] - 1))
-            res = self.backend.solve(Problem(s, window, warm, trust))
-        except Exception as e:  # noqa: BLE001 - a back end must never break step()
-            from mobo.backends.base import BackendResult
-
-            res = BackendResult(False, status=f"error: {type(e).__name__}: {e}")
+        deadline = None if self.budget is None else t0 + self.budget
+        trust = ((window.v_hi - window.v_lo) / (self.warm_grid[0] - 1),
+                 (window.w_hi - window.w_lo) / (self.warm_grid[1] - 1))
+        res, late = self._solve(Problem(s, window, warm, trust), deadline)
         diag.update(res.info)
         diag.update(iterations=res.iterations, backend_status=res.status,
                     backend_time=res.time, converged=bool(res.info.get("converged", res.found)))
+        if late:
+            # the back end did not answer in time: the best exact candidate found so far
+            return self._finish(s, warm[0], warm[1], "late", t0, diag)
         cand = None
         if res.found and math.isfinite(res.v) and math.isfinite(res.omega):
             cand = window.clip(res.v, res.omega)
@@ -326,18 +343,56 @@ class Controller:
             elif j == 1:
                 cand = warm
         if cand is not None and self.solver_name != "grid" and self.polish:
-            cand = self._polish(s, window, cand, diag, (cands, scores, ok))
+            cand = self._polish(s, window, cand, diag, (cands, scores, ok), deadline)
+        status = "ok"
         if cand is None:
-            fb = self._fallback.solve(Problem(s, window, warm)) if self._fallback is not \
-                self.backend else None
-            if fb is not None and fb.found:
-                cand, status = (fb.v, fb.omega), "fallback"
-            else:
-                cand, status = warm, "fallback"
+            # fallback chain: NLP -> dense grid (if time allows) -> best coarse candidate
+            status, cand = "fallback", warm
+            if self._fallback is not self.backend and (deadline is None or time.perf_counter()
+                                                         < deadline - self._grid_time):
+                fb = self._fallback.solve(Problem(s, window, warm))
+                self._grid_time = max(0.5 * self._grid_time, fb.time)
+                if fb.found:
+                    cand = (fb.v, fb.omega)
         return self._finish(s, cand[0], cand[1], status, t0, diag)
 
+    def _solve(self, problem: Any, deadline: float | None) -> tuple[Any, bool]:
+        """Run the back end, in a worker thread when there is a deadline.
+
+        Returns:
+            (result, late). ``late`` is True when the deadline passed first (the
+            solve goes on in the background and its result is discarded; until it
+            ends, later steps answer without the back end, also ``late``).
+
+        """
+        import time
+
+        from mobo.backends.base import BackendResult
+
+        def call() -> Any:
+            try:
+                return self.backend.solve(problem)
+            except Exception as e:  # noqa: BLE001 - a back end must never break step()
+                return BackendResult(False, status=f"error: {type(e).__name__}: {e}")
+
+        if deadline is None:
+            return call(), False
+        if self._pending is not None and not self._pending.done():
+            return BackendResult(False, status="busy with a late solve"), True
+        if self._executor is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mobo-solve")
+        fut = self._executor.submit(call)
+        self._pending = fut
+        try:
+            return fut.result(timeout=max(0.0, deadline - time.perf_counter())), False
+        except TimeoutError:
+            return BackendResult(False, status="late"), True
+
     def _polish(self, s: Any, window: Any, cand: tuple[float, float], diag: dict[str, Any],
-                coarse: tuple[Any, np.ndarray, np.ndarray]) -> tuple[float, float]:
+                coarse: tuple[Any, np.ndarray, np.ndarray],
+                deadline: float | None = None) -> tuple[float, float]:
         """Exact compass search around the NLP command (docs/formulation.md, section 6).
 
         The smooth surrogate keeps the NLP a little away from the discontinuities
@@ -346,7 +401,7 @@ class Controller:
         exact behaviours, move to any better admissible candidate, halve h; stop
         at h below 1e-4 of the window. Never worse than the NLP command.
         """
-        from mobo.backends.base import exact_select
+        import time
 
         hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
         hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
@@ -370,6 +425,10 @@ class Controller:
         pool_ok = np.concatenate([admissible(c0), coarse[2]])
         moves = 0
         for _ in range(POLISH_ROUNDS):
+            if deadline is not None and time.perf_counter() > deadline - self._round_time:
+                diag["polish_cut"] = True
+                break
+            r0 = time.perf_counter()
             vs = np.clip(v0 + star[:, 0], window.v_lo, window.v_hi)
             ws = np.clip(w0 + star[:, 1], window.w_lo, window.w_hi)
             c = Candidates(vs, ws, s)
@@ -383,6 +442,7 @@ class Controller:
                 break
             v0, w0 = float(pool_v[j]), float(pool_w[j])
             moves += 1
+            self._round_time = max(0.5 * self._round_time, time.perf_counter() - r0)
         diag["polish_moves"] = moves
         return v0, w0
 

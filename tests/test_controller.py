@@ -192,3 +192,46 @@ def test_deterministic():
     a = [(c.v, c.omega) for c in map(Controller(ROBOT).step, obs)]
     b = [(c.v, c.omega) for c in map(Controller(ROBOT).step, obs)]
     assert a == b
+
+
+class _Slow(Backend):
+    name = "slow"
+
+    def solve(self, problem):
+        import time
+
+        time.sleep(1.0)
+        return BackendResult(True, problem.window.v_hi, problem.window.w_hi)
+
+
+def test_slow_back_end_answers_late_with_best_coarse_candidate():
+    """A back end slower than the budget: step() returns the best exact coarse candidate with
+    status late (never the slow answer), and the next step is late too while it still runs."""
+    BACKENDS.add("_test_slow", _Slow)
+    try:
+        c = Controller(ROBOT, method="weighted", solver="_test_slow", budget=0.01)
+        obs = Observation(points=[[0.6, 0.05]], goal=(2, 0.5), v=0.2, omega=0.0)
+        cmd = c.step(obs)
+        assert cmd.status == "late"
+        ref = Controller(ROBOT, method="weighted", solver="grid", grid_shape=(7, 15)).step(obs)
+        assert (cmd.v, cmd.omega) == pytest.approx((ref.v, ref.omega))
+        assert c.step(obs).status == "late"
+    finally:
+        BACKENDS._items.pop("_test_slow")
+
+
+def test_failing_back_end_with_budget_falls_back():
+    """With a budget, a raising back end still gives status fallback and a grid command."""
+    BACKENDS.add("_test_failing2", _Failing)
+    try:
+        c = Controller(ROBOT, method="weighted", solver="_test_failing2", budget=10.0)
+        cmd = c.step(Observation(points=[[0.6, 0.05]], goal=(2, 0.5), v=0.2, omega=0.0))
+        assert cmd.status == "fallback" and math.isfinite(cmd.v)
+    finally:
+        BACKENDS._items.pop("_test_failing2")
+
+
+def test_budget_validation():
+    """A non-positive budget is refused, naming the field."""
+    with pytest.raises(ConfigError, match="budget"):
+        Controller(ROBOT, budget=-1.0)
