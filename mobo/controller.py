@@ -121,6 +121,10 @@ def as_points(points: Any) -> tuple[np.ndarray, int]:
 #: Default safety margin added to the robot radius in the clearance geometry [m].
 DEFAULT_SAFETY_MARGIN = 0.0
 
+#: Default wall-time budget of ``Controller.step``: ``"auto"`` (half the control period),
+#: a number [s], or ``None`` (no deadline; the test suite sets this for reproducibility).
+DEFAULT_BUDGET: float | str | None = "auto"
+
 #: Exact polish of the NLP command: step scales per round and rounds.
 POLISH_LEVELS = 7
 POLISH_ROUNDS = 8
@@ -155,8 +159,8 @@ class Controller:
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
             e.g. the snake's gait-cycle average).
-        budget: wall-time budget of one ``step`` [s]; ``"auto"`` (default) is half the
-            control period, ``None`` disables it (reproducible runs: the closed loop
+        budget: wall-time budget of one ``step`` [s]; ``"auto"`` is half the control
+            period; the default is :data:`DEFAULT_BUDGET` (``"auto"``); ``None`` disables it (reproducible runs: the closed loop
             uses ``None``). With a budget the back end runs in a worker thread and
             ``step`` returns the best exact candidate found so far, status ``"late"``,
             when the back end has not answered in time; the polish stops early.
@@ -185,7 +189,7 @@ class Controller:
         polish: bool = True,
         window_center: str = "measured",
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
-        budget: float | str | None = "auto",
+        budget: float | str | None = "default",
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -226,6 +230,8 @@ class Controller:
         )
         self.backend = factory(self.config)
         self._fallback = BACKENDS.get("grid")(self.config) if solver != "grid" else self.backend
+        if budget == "default":
+            budget = DEFAULT_BUDGET
         if budget == "auto":
             budget = 0.5 * robot.period
         self.budget = None if budget is None else _positive("budget", budget)

@@ -26,6 +26,13 @@ def to_observation(case: dict) -> Observation:
                        goal=np.array(case["goal"], float), v=case["v"], omega=case["omega"])
 
 
+@pytest.fixture(autouse=True)
+def _no_wall_clock_budget(monkeypatch):
+    """Controllers built by tests run without a wall-clock budget (reproducible on a loaded
+    machine); the real-time tests pass an explicit budget."""
+    monkeypatch.setattr("mobo.controller.DEFAULT_BUDGET", None)
+
+
 @pytest.fixture(scope="session")
 def robot() -> RobotSpec:
     return ROBOT
