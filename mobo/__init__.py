@@ -4,7 +4,7 @@ The public names are listed in ``__all__``; see README.md for a tour and
 docs/formulation.md for the mathematics.
 """
 
-from mobo.controller import Command, Controller, Observation, RobotSpec
+from mobo.controller import Command, Controller, FaultModel, Observation, RobotSpec
 from mobo.exceptions import (
     ConfigError,
     MissingDependency,
@@ -26,6 +26,7 @@ __all__ = [
     "ConfigError",
     "Controller",
     "Episode",
+    "FaultModel",
     "MissingDependency",
     "MoboError",
     "Observation",

@@ -5,6 +5,7 @@ Everything here is in SI units: metres, seconds, radians, robot frame (x forward
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -129,8 +130,48 @@ DEFAULT_BUDGET: float | str | None = "auto"
 POLISH_LEVELS = 7
 POLISH_ROUNDS = 8
 
+@dataclass
+class FaultModel:
+    """Behaviour-output faults for reliability studies (paper section 4, docs/reliability.md).
+
+    Each cycle, behaviour i's output survives with probability ``p[i]``
+    (independently, from a seeded generator); the system output succeeds when at
+    least ``k`` survive.
+
+    Args:
+        p: survival probability per behaviour (sequence in the controller's behaviour
+            order) or one number for all.
+        k: fewest surviving behaviours for a successful system output.
+        seed: seed of the fault generator (re-seeded by ``Controller.reset``).
+    """
+
+    p: Any
+    k: int = 2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        arr = np.atleast_1d(np.asarray(self.p, dtype=float))
+        if arr.ndim != 1 or not np.all((arr >= 0) & (arr <= 1)):
+            raise ConfigError("faults.p", f"must be probabilities in [0, 1], got {self.p!r}")
+        if isinstance(self.k, bool) or int(self.k) != self.k or self.k < 0:
+            raise ConfigError("faults.k", f"must be an integer >= 0, got {self.k!r}")
+        self._p = arr
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the fault sequence from the seed."""
+        self._rng = np.random.default_rng(self.seed)
+
+    def draw(self, n: int) -> tuple[int, ...]:
+        """Indices of the behaviours whose output survives this cycle."""
+        p = np.broadcast_to(self._p, (n,)) if self._p.size == 1 else self._p
+        if p.size != n:
+            raise ConfigError("faults.p", f"has {p.size} entries for {n} behaviours")
+        return tuple(int(i) for i in np.flatnonzero(self._rng.random(n) < p))
+
+
 #: Statuses a command can carry (see docs/formulation.md, section 7).
-STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "failed")
+STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "faulted", "failed")
 
 
 class Controller:
@@ -164,6 +205,10 @@ class Controller:
             uses ``None``). With a budget the back end runs in a worker thread and
             ``step`` returns the best exact candidate found so far, status ``"late"``,
             when the back end has not answered in time; the polish stops early.
+        faults: a :class:`FaultModel`: each cycle each behaviour's output is lost with
+            probability 1 - p_i; the method fuses the survivors (weight intervals
+            renormalised); fewer than k survivors is a failed output and the safe
+            action (status ``"faulted"``). ``None`` (default): no faults.
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
@@ -190,6 +235,7 @@ class Controller:
         window_center: str = "measured",
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
         budget: float | str | None = "default",
+        faults: FaultModel | None = None,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -219,17 +265,27 @@ class Controller:
         names = [b.name for b in self.behaviours]
         if len(set(names)) != len(names):
             raise ConfigError("behaviours", f"names must be unique, got {names}")
+        self.all_behaviours = list(self.behaviours)
         self.method_name = method
-        self.method = METHODS.get(method)(self.behaviours, **(method_options or {}))
+        self._method_options = dict(method_options or {})
+        self.method = METHODS.get(method)(self.behaviours, **self._method_options)
         self.solver_name = solver
-        factory = BACKENDS.get(solver)
+        self._factory = BACKENDS.get(solver)
         self.warm_grid = (int(warm_grid[0]), int(warm_grid[1]))
+        self._max_points = int(max_points)
+        self._grid_shape = (int(grid_shape[0]), int(grid_shape[1]))
+        self._solver_options = dict(solver_options or {})
         self.config = BackendConfig(
-            self.geometry_spec, self.method, self.sensing_range, int(max_points),
-            (int(grid_shape[0]), int(grid_shape[1])), dict(solver_options or {}),
+            self.geometry_spec, self.method, self.sensing_range, self._max_points,
+            self._grid_shape, self._solver_options,
         )
-        self.backend = factory(self.config)
+        self.backend = self._factory(self.config)
         self._fallback = BACKENDS.get("grid")(self.config) if solver != "grid" else self.backend
+        full = tuple(range(len(self.behaviours)))
+        self._engines = {full: (self.behaviours, self.method, self.backend, self._fallback)}
+        if faults is not None and not isinstance(faults, FaultModel):
+            raise ConfigError("faults", f"must be a FaultModel, got {type(faults).__name__}")
+        self.faults = faults
         if budget == "default":
             budget = DEFAULT_BUDGET
         if budget == "auto":
@@ -245,6 +301,8 @@ class Controller:
         """Start a new episode: forget the previous command and warm starts."""
         self._prev = (0.0, 0.0)
         self._pending = None
+        if getattr(self, "faults", None) is not None:
+            self.faults.reset()
         self.backend.reset()
 
     # ------------------------------------------------------------------------------------------
@@ -308,6 +366,16 @@ class Controller:
         t0 = time.perf_counter()
         s, dropped = self._situation(obs)
         spec = self.robot
+        if self.faults is not None:
+            alive = self.faults.draw(len(self.all_behaviours))
+            if len(alive) < max(self.faults.k, 1):
+                centre = (s.v, s.omega) if self.window_center == "measured" else self._prev
+                win = Window.around(spec, *centre)
+                v, w = self._blocked(s, win)
+                return self._finish(s, v, w, "faulted", t0,
+                                    {"dropped_points": dropped, "alive": list(alive),
+                                     "output_ok": False})
+            self.behaviours, self.method, self.backend, self._fallback = self._engine(alive)
         centre = (s.v, s.omega) if self.window_center == "measured" else self._prev
         window = Window.around(spec, *centre)
         diag: dict[str, Any] = {"dropped_points": dropped, "points": int(s.points.shape[0]),
@@ -361,6 +429,47 @@ class Controller:
                 if fb.found:
                     cand = (fb.v, fb.omega)
         return self._finish(s, cand[0], cand[1], status, t0, diag)
+
+    def _engine(self, alive: tuple[int, ...]) -> tuple[Any, Any, Any, Any]:
+        """(behaviours, method, back end, fallback) for a subset of surviving behaviours.
+
+        Built on first use and cached. The survivors' weight intervals and fixed
+        weights are renormalised (docs/reliability.md): if the upper bounds sum below 1
+        they are scaled up to sum to 1, if the lower bounds sum above 1 they are scaled
+        down; fixed weights are divided by their sum and projected onto the new
+        polytope {lo <= w <= hi, sum w = 1}.
+        """
+        if alive in self._engines:
+            return self._engines[alive]
+        from mobo.backends import BACKENDS, BackendConfig
+
+        sub = [copy.copy(self.all_behaviours[i]) for i in alive]
+        lo = np.array([b.interval[0] for b in sub])
+        hi = np.array([b.interval[1] for b in sub])
+        w = np.array([b.weight for b in sub])
+        if hi.sum() < 1.0:
+            hi = hi / hi.sum()
+        if lo.sum() > 1.0:
+            lo = lo / lo.sum()
+        w = w / w.sum() if w.sum() > 0 else np.full(len(sub), 1.0 / len(sub))
+        # Euclidean projection onto {lo <= w <= hi, sum w = 1}: clip(w + tau), tau by bisection
+        a, b_ = -2.0, 2.0
+        for _ in range(100):
+            tau = 0.5 * (a + b_)
+            a, b_ = (tau, b_) if np.clip(w + tau, lo, hi).sum() < 1.0 else (a, tau)
+        w = np.clip(w + 0.5 * (a + b_), lo, hi)
+        for b, lo_i, hi_i, w_i in zip(sub, lo, hi, w, strict=True):
+            b.interval = (float(lo_i), float(max(hi_i, lo_i)))
+            b.weight = float(w_i)
+        from mobo.methods import METHODS
+
+        method = METHODS.get(self.method_name)(sub, **self._method_options)
+        config = BackendConfig(self.geometry_spec, method, self.sensing_range, self._max_points,
+                               self._grid_shape, self._solver_options)
+        backend = self._factory(config)
+        fallback = BACKENDS.get("grid")(config) if self.solver_name != "grid" else backend
+        self._engines[alive] = (sub, method, backend, fallback)
+        return self._engines[alive]
 
     def _solve(self, problem: Any, deadline: float | None) -> tuple[Any, bool]:
         """Run the back end, in a worker thread when there is a deadline.
@@ -465,15 +574,22 @@ class Controller:
         v = float(min(max(v, 0.0), spec.v_max))
         w = float(min(max(w, -spec.omega_max), spec.omega_max))
         c = Candidates([v], [w], s)
-        sc = score(self.behaviours, c)[0]
+        sc_all = score(self.all_behaviours, c)[0]
+        active = [b.name for b in self.behaviours]
+        names = [b.name for b in self.all_behaviours]
+        sc = np.array([sc_all[names.index(n)] for n in active])
         if status == "ok" and self.method_name == "iwgp" and getattr(self.method, "satisfice",
                                                                      False):
             if bool((sc >= self.method.g - 1e-9).all()):
                 status = "satisficed"
-        wts = self.method.weights(sc, s)
-        names = [b.name for b in self.behaviours]
+        wmap = dict(zip(active, map(float, self.method.weights(sc, s)), strict=True))
+        if status == "faulted":
+            wmap = {}
         self._prev = (v, w)
         diag["free_distance"] = float(c.distance[0])
-        return Command(v, w, dict(zip(names, map(float, wts), strict=True)),
-                       dict(zip(names, map(float, sc), strict=True)), status,
+        if self.faults is not None:
+            diag.setdefault("alive", [names.index(n) for n in active])
+            diag.setdefault("output_ok", True)
+        return Command(v, w, {n: wmap.get(n, 0.0) for n in names},
+                       dict(zip(names, map(float, sc_all), strict=True)), status,
                        time.perf_counter() - t0, diag)
