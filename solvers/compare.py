@@ -3,14 +3,16 @@
 Usage::
 
     python solvers/compare.py [--quick] [--cycles 1200] [--methods iwgp,weighted]
-                              [--backends ipopt,sqp,rti] [--out DIR]
+                              [--backends ipopt,sqp,rti,rti:qp_solver=daqp] [--out DIR]
 
 Cycles come from ``solvers/record.py`` (shipped scenarios, both plants, cached
 under ``~/.cache/mobo``). For every method and back end a fresh
 :class:`mobo.controller.Controller` replays every cycle (its previous command set
 to the recorded one) and the script records:
 
-- ``step()`` time (``Command.solve_time``) and the back end's own time;
+- ``step()`` wall time (``Command.solve_time``), its process CPU time (robust to
+  other load on the machine) and the back end's own wall time, best of
+  ``--repeat`` runs per cycle;
 - solve success: the back end returned a command (no ``"fallback"`` status);
 - the gap ``method.gap(scores_cmd, scores_ref)`` between the command's exact
   scores and the optimum of a dense exact grid (61 x 91 over the dynamic window
@@ -21,15 +23,21 @@ Cycles where the controller does not decide (``"arrived"``, ``"blocked"``) count
 for time but not for the gap. The classic DWA of ``solvers/dwa_reference.py``
 runs on the same observations for the time ratio. Output: ``compare.md``,
 ``compare.csv`` and ``compare.png`` (time vs gap) in ``--out`` (default
-``solvers/out``), and the markdown table on stdout. ``--quick`` (200 cycles,
-fewer repeats) finishes in under a minute.
+``$MOBO_CACHE/compare``, i.e. ``~/.cache/mobo/compare``), and the markdown table on
+stdout. ``--quick`` (200 cycles, one repeat) finishes in under a minute.
+
+A back end may carry options: ``name:key=value,key=value`` (values parsed as
+Python literals when they can be), e.g. ``rti:qp_solver=daqp`` or
+``compiled:compile=False``.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import csv
 import math
+import os
 import platform
 import sys
 import time
@@ -64,6 +72,7 @@ class Row:
     backend: str
     n: int = 0
     times: list[float] = field(default_factory=list)
+    cpu_times: list[float] = field(default_factory=list)
     backend_times: list[float] = field(default_factory=list)
     gaps: list[float] = field(default_factory=list)
     failures: int = 0
@@ -73,12 +82,14 @@ class Row:
 
     def summary(self) -> dict[str, object]:
         t = np.array(self.times) * 1e3
+        ct = np.array(self.cpu_times) * 1e3
         bt = np.array(self.backend_times) * 1e3
         g = np.array(self.gaps)
         within = float(np.mean(g <= GAP_TOL)) if g.size else math.nan
         return {
             "method": self.method, "backend": self.backend, "cycles": self.n,
             "median_ms": float(np.median(t)), "p99_ms": float(np.percentile(t, 99)),
+            "cpu_median_ms": float(np.median(ct)), "cpu_p99_ms": float(np.percentile(ct, 99)),
             "backend_median_ms": float(np.median(bt)) if bt.size else math.nan,
             "success": self.solved / max(1, self.solved + self.failures),
             "decided": int(g.size),
@@ -109,8 +120,27 @@ def reference(method: object, c: Cycle) -> np.ndarray | None:
     return None if i < 0 else sc[i]
 
 
+def parse_backend(text: str) -> tuple[str, dict[str, object]]:
+    """``"rti:qp_solver=daqp,margin=1e-4"`` -> ("rti", {"qp_solver": "daqp", "margin": 1e-4})."""
+    name, _, rest = text.partition(":")
+    opts: dict[str, object] = {}
+    for item in filter(None, rest.split(",")):
+        k, _, v = item.partition("=")
+        try:
+            opts[k] = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            opts[k] = v
+    return name, opts
+
+
+#: Controller keyword arguments for every run (``--budget none`` sets ``budget=None``).
+CONTROLLER_KW: dict[str, object] = {}
+
+
 def make_controller(method: str, backend: str, c: Cycle) -> Controller:
-    return Controller(c.spec, method, backend, window_center=c.window_center)
+    name, opts = parse_backend(backend)
+    return Controller(c.spec, method, name, window_center=c.window_center, solver_options=opts,
+                      **CONTROLLER_KW)
 
 
 def run_pair(method: str, backend: str, cycles: list[Cycle], refs: list[np.ndarray | None],
@@ -128,15 +158,18 @@ def run_pair(method: str, backend: str, cycles: list[Cycle], refs: list[np.ndarr
     for c, ref in zip(cycles, refs, strict=True):
         ctrl = ctrls[(c.spec, c.window_center)]
         names = [b.name for b in ctrl.behaviours]
-        best = math.inf
+        best = best_cpu = math.inf
         cmd = None
         for _ in range(repeat):
             ctrl._prev = c.prev  # replay: the controller state this cycle started from
+            t0 = time.process_time()
             cmd = ctrl.step(c.obs)
+            best_cpu = min(best_cpu, time.process_time() - t0)
             best = min(best, cmd.solve_time)
         assert cmd is not None
         row.n += 1
         row.times.append(best)
+        row.cpu_times.append(best_cpu)
         row.statuses[cmd.status] = row.statuses.get(cmd.status, 0) + 1
         if "backend_time" in cmd.diagnostics:
             row.backend_times.append(float(cmd.diagnostics["backend_time"]))
@@ -171,14 +204,16 @@ def fmt(x: object, spec: str) -> str:
 
 
 def markdown(rows: list[dict[str, object]], dwa: dict[str, tuple[float, float, int]]) -> str:
-    head = ("| method | back end | median [ms] | p99 [ms] | back end median [ms] | success | "
-            "decided | gap p99 | gap max | within 1e-3 | x DWA (loop) |")
-    lines = [head, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    head = ("| method | back end | median [ms] | p99 [ms] | CPU median [ms] | CPU p99 [ms] | "
+            "back end median [ms] | success | decided | gap p99 | gap max | within 1e-3 | "
+            "x DWA (loop) |")
+    lines = [head, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     ref = dwa["dwa_loop"][0]
     for r in rows:
         lines.append(
             f"| {r['method']} | {r['backend']} | {fmt(r['median_ms'], '.3f')} | "
-            f"{fmt(r['p99_ms'], '.3f')} | {fmt(r['backend_median_ms'], '.3f')} | "
+            f"{fmt(r['p99_ms'], '.3f')} | {fmt(r['cpu_median_ms'], '.3f')} | "
+            f"{fmt(r['cpu_p99_ms'], '.3f')} | {fmt(r['backend_median_ms'], '.3f')} | "
             f"{fmt(r['success'], '.1%')} | {r['decided']} | {fmt(r['gap_p99'], '.1e')} | "
             f"{fmt(r['gap_max'], '.1e')} | {fmt(r['within_1e-3'], '.1%')} | "
             f"{ref / r['median_ms']:.1f} |")
@@ -206,7 +241,7 @@ def figure(rows: list[dict[str, object]], path: Path) -> None:
     ax.axhline(0.01, color="grey", lw=0.8, ls="--")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("median step() time [ms]")
+    ax.set_xlabel("median step() wall time [ms]")
     ax.set_ylabel("share of cycles with gap > 1e-3 (floor 1e-4)")
     ax.set_title("time vs gap to the dense exact grid")
     fig.tight_layout()
@@ -221,9 +256,20 @@ def main() -> None:
     ap.add_argument("--methods", default=",".join(METHOD_NAMES))
     ap.add_argument("--backends", default=None, help="comma list (default: every available)")
     ap.add_argument("--repeat", type=int, default=None, help="timing repeats per cycle (best)")
-    ap.add_argument("--out", type=Path, default=HERE / "out")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output directory (default $MOBO_CACHE/compare or ~/.cache/mobo/compare)")
     ap.add_argument("--source", default="auto", choices=("auto", "synthetic", "simulate"))
+    ap.add_argument("--budget", default="default", choices=("default", "none"),
+                    help="the controller's time budget: its default (the back end runs in a "
+                         "worker thread) or none (inline, no deadline)")
     a = ap.parse_args()
+    if a.budget == "none":
+        CONTROLLER_KW["budget"] = None
+    if a.out is None:
+        from record import cache_dir
+
+        a.out = cache_dir() / "compare"
+    load0 = os.getloadavg()[0]
     n = a.cycles or (200 if a.quick else 1200)
     repeat = a.repeat or (1 if a.quick else 3)
     cycles, path = load_cycles(1200, a.source)
@@ -253,14 +299,21 @@ def main() -> None:
     dwa = run_dwa(cycles, 50 if a.quick else 200)
     a.out.mkdir(parents=True, exist_ok=True)
     md = markdown(rows, dwa)
-    machine = f"{platform.processor() or platform.machine()}, {platform.python_version()}"
-    (a.out / "compare.md").write_text(f"{len(cycles)} cycles ({path.name}), {machine}\n\n{md}\n")
+    machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+               f"Python {platform.python_version()}, load average {load0:.2f} at start, "
+               f"{os.getloadavg()[0]:.2f} at end")
+    head = (f"{len(cycles)} cycles ({path.name}), best of {repeat} per cycle, budget "
+            f"{a.budget}; {machine}")
+    (a.out / "compare.md").write_text(f"{head}\n\n{md}\n")
     with open(a.out / "compare.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     figure(rows, a.out / "compare.png")
+    print(head + "\n")
     print(md)
+    print(f"\nwritten: {a.out / 'compare.md'}, {a.out / 'compare.csv'}, {a.out / 'compare.png'}",
+          file=sys.stderr)
 
 
 if __name__ == "__main__":
