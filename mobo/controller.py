@@ -209,6 +209,9 @@ class Controller:
             probability 1 - p_i; the method fuses the survivors (weight intervals
             renormalised); fewer than k survivors is a failed output and the safe
             action (status ``"faulted"``). ``None`` (default): no faults.
+        horizon: prediction horizon N in control periods (default 1, the paper's method).
+            With N > 1 the controller plans N piecewise-constant commands with unicycle
+            dynamics and applies the first (receding horizon; :mod:`mobo.horizon`).
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
@@ -236,6 +239,7 @@ class Controller:
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
         budget: float | str | None = "default",
         faults: FaultModel | None = None,
+        horizon: int = 1,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
@@ -286,6 +290,10 @@ class Controller:
         if faults is not None and not isinstance(faults, FaultModel):
             raise ConfigError("faults", f"must be a FaultModel, got {type(faults).__name__}")
         self.faults = faults
+        if isinstance(horizon, bool) or int(horizon) != horizon or int(horizon) < 1:
+            raise ConfigError("horizon", f"must be an integer >= 1, got {horizon!r}")
+        self.horizon = int(horizon)
+        self._planner: Any = None
         if budget == "default":
             budget = DEFAULT_BUDGET
         if budget == "auto":
@@ -395,6 +403,15 @@ class Controller:
             return self._finish(s, pv, pw, "satisficed", t0, diag)
         warm = (float(vg[i0]), float(wg[i0]))
         deadline = None if self.budget is None else t0 + self.budget
+        if self.horizon > 1:
+            if self._planner is None:
+                from mobo.horizon import HorizonPlanner
+
+                self._planner = HorizonPlanner(self, self.horizon)
+            planned = self._planner.plan(s, window, warm, deadline, diag)
+            if planned is not None:
+                return self._finish(s, planned[0], planned[1], "ok", t0, diag)
+            # no plan: fall through to the one-step decision
         trust = ((window.v_hi - window.v_lo) / (self.warm_grid[0] - 1),
                  (window.w_hi - window.w_lo) / (self.warm_grid[1] - 1))
         res, late = self._solve(Problem(s, window, warm, trust), deadline)
