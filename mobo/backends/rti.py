@@ -59,7 +59,7 @@ DEFAULT_RTI_OPTIONS: dict[str, Any] = {
     "hessian": "objective",
     "margin": 1e-5,
     "rho": 1e3,
-    "points": "relevant",
+    "points": "nearest",
     "qp_options": {},
 }
 
@@ -344,8 +344,9 @@ class RTIBackend(Backend):
     Options (``solver_options``): ``qp_solver`` (``"osqp"`` default, or any
     installed qpsolvers solver), ``hessian`` (``"objective"`` | ``"lagrangian"``),
     ``margin`` (smallest scaled eigenvalue, 1e-5), ``rho`` (elastic penalty, 1e3),
-    ``points`` (``"relevant"``: the points that can matter in the window, as the
-    ipopt back end; ``"nearest"``: the nearest ``max_points``), ``qp_options``
+    ``points`` (``"nearest"``: the nearest ``max_points``, default; ``"relevant"``:
+    only the points that can matter in the window, as the ipopt back end, which
+    costs more to find than it saves in the QP), ``qp_options``
     (keyword arguments passed through to the QP solver).
 
     Raises:

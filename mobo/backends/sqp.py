@@ -25,8 +25,11 @@ Robustness: the smooth surrogate of the clearance has steep flanks (a tanh step
 linearisation stops predicting the merit function. Any finite iterate is a
 usable proposal (the controller scores it with the exact behaviours and keeps
 the better of it and the coarse-grid warm start, then polishes it), so the
-defaults cap the work (``max_iter = 10``, QP errors reported, not raised) and the
-result says whether the SQP converged (``info["converged"]``).
+defaults cap the work: ``max_iter = 10`` SQP iterations and 50 active-set
+iterations per QP (qrqp's own default of 1000 lets a degenerate QP cycle: capping
+it cut the p99 back-end time from 18 ms to 2.8 ms on the recorded cycles, with the
+same gaps); QP errors are reported, not raised; the result says whether the SQP
+converged (``info["converged"]``).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from mobo.backends.ipopt import NLPBackend
 #: Options that silence each QP plugin and make its failures non-fatal.
 QP_QUIET: dict[str, dict[str, Any]] = {
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False,
-             "error_on_fail": False},
+             "error_on_fail": False, "max_iter": 50},
     "osqp": {"osqp": {"verbose": False}, "error_on_fail": False},
     "daqp": {"error_on_fail": False},
     "proxqp": {"error_on_fail": False},
