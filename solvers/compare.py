@@ -262,9 +262,13 @@ def main() -> None:
     ap.add_argument("--budget", default="default", choices=("default", "none"),
                     help="the controller's time budget: its default (the back end runs in a "
                          "worker thread) or none (inline, no deadline)")
+    ap.add_argument("--no-polish", action="store_true",
+                    help="Controller(polish=False): what the back end's command is worth alone")
     a = ap.parse_args()
     if a.budget == "none":
         CONTROLLER_KW["budget"] = None
+    if a.no_polish:
+        CONTROLLER_KW["polish"] = False
     if a.out is None:
         from record import cache_dir
 
@@ -303,7 +307,7 @@ def main() -> None:
                f"Python {platform.python_version()}, load average {load0:.2f} at start, "
                f"{os.getloadavg()[0]:.2f} at end")
     head = (f"{len(cycles)} cycles ({path.name}), best of {repeat} per cycle, budget "
-            f"{a.budget}; {machine}")
+            f"{a.budget}{', no polish' if a.no_polish else ''}; {machine}")
     (a.out / "compare.md").write_text(f"{head}\n\n{md}\n")
     with open(a.out / "compare.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
