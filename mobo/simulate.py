@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,12 +42,73 @@ MAX_SUBSTEP = 1.0 / 200.0
 STUCK_TIME = 10.0
 STUCK_DISTANCE = 0.10
 
+#: Heading behaviour shape used by the closed loop (docs/metrics.md, "Closed-loop settings"):
+#: horizon T_h [s] per plant and width beta [rad]. With the default aspiration 0.7 the heading
+#: is "satisfied" within beta * sqrt(1/0.7 - 1) = 59 deg of the goal bearing; the library
+#: default (T_h = 1 s, beta = 45 deg: 29 deg) stops the robot in front of every obstacle. The
+#: snake turns at most 0.69 rad/s and its turn rate lags the gait, so it gets a longer horizon
+#: (gentler turn-rate requests).
+HEADING_HORIZON: dict[str, float] = {"cylinder": 0.25, "snake": 0.5}
+HEADING_BETA = math.radians(90.0)
+#: Clearance aspiration per plant (library default 0.5: a free arc of 0.4 m is satisfactory).
+#: The snake's turn rate lags its command by about a second, so it asks for 0.56 m.
+CLEARANCE_ASPIRATION: dict[str, float] = {"cylinder": 0.5, "snake": 0.7}
+
+#: Readings closer than the robot radius plus this margin [m] are moved out to that distance
+#: (along their ray from the reference point) before the controller sees them. A reading inside
+#: the body is sensor noise (the infrared sigma is about 10 cm at short range); the exact
+#: clearance of every candidate would be 0 and the controller would stop for good.
+INSIDE_MARGIN = 0.01
+
+
+def default_behaviours(plant: str = "cylinder") -> list[Any]:
+    """The paper's three behaviours with the closed loop's heading shape for ``plant``.
+
+    Every weight interval and the forward and heading aspiration levels are the library
+    defaults (forward [0, 0.1], 0.5; heading [0, 0.4], 0.7; clearance [0, 1]); the heading
+    uses :data:`HEADING_HORIZON` and :data:`HEADING_BETA`, the clearance aspiration
+    :data:`CLEARANCE_ASPIRATION`.
+    """
+    from mobo.behaviours import Clearance, Forward, Heading
+
+    horizon = HEADING_HORIZON.get(plant, HEADING_HORIZON["cylinder"])
+    aspiration = CLEARANCE_ASPIRATION.get(plant, CLEARANCE_ASPIRATION["cylinder"])
+    return [Forward(), Heading(horizon=horizon, beta=HEADING_BETA),
+            Clearance(aspiration=aspiration)]
+
+
 #: Controller options used for a plant unless the caller overrides them (docs/metrics.md).
 #: The snake's measured (gait-cycle averaged) velocity lags the command by about half a gait
 #: period, so its dynamic window is centred on the previous command instead.
 PLANT_CONTROLLER_DEFAULTS: dict[str, dict[str, Any]] = {
     "snake": {"window_center": "command"},
 }
+
+#: Plant parameters used unless the scenario or the caller sets them. The snake is seen
+#: through its head (the paper's Fig. 6 is the head's avoidance): the controller's disc sits
+#: where the sensor is, and the body follows the head's path. Its disc is 0.18 m (plant
+#: default 0.12 m: sway envelope plus margin) to absorb the head's lateral swing and the
+#: lag between commanded and realised turn rate.
+PLANT_PARAM_DEFAULTS: dict[str, dict[str, Any]] = {
+    "snake": {"frame": "head", "radius": 0.18},
+}
+
+
+def project_inside(points: np.ndarray, distance: float) -> np.ndarray:
+    """Move points (M, 2) closer than ``distance`` [m] to the origin out to that distance."""
+    p = np.asarray(points, float).reshape(-1, 2)
+    if p.size == 0:
+        return p
+    d = np.hypot(p[:, 0], p[:, 1])
+    near = d < distance
+    if not near.any():
+        return p
+    p = p.copy()
+    dn = np.maximum(d[near], 1e-12)
+    p[near] *= (distance / dn)[:, None]
+    p[near & (d < 1e-12)] = (distance, 0.0)
+    return p
+
 
 #: Outcomes of an episode.
 OUTCOMES = ("success", "collision", "timeout", "stuck")
@@ -111,6 +173,10 @@ class Episode:
             (only with ``record=True``).
         markers: (label, x, y) figure markers of the scenario.
         options: the simulation options used (for the record).
+        timing: wall time [s] spent in the loop's parts: ``sensor`` (read and frame
+            change), ``controller`` (``step``), ``physics`` (plant substeps, moving
+            obstacles, ``space.step``), ``record`` (pose, clearance, outlines, end tests)
+            and ``total`` (the whole episode including set-up).
 
     """
 
@@ -148,6 +214,7 @@ class Episode:
         default_factory=list)
     markers: list[tuple[str, float, float]] = field(default_factory=list)
     options: dict[str, Any] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -188,6 +255,7 @@ class Episode:
             "n_points": self.n_points.tolist(),
             "contacts": [dataclasses.asdict(c) for c in self.contacts],
             "markers": [list(m) for m in self.markers], "options": dict(self.options),
+            "timing": dict(self.timing),
         }
         if outlines:
             d["outlines"] = [[t, o] for t, o in self.outlines]
@@ -217,6 +285,7 @@ class Episode:
             outlines=[(t, o) for t, o in d.get("outlines", [])],
             obstacles=[(k, np.asarray(xy), r, m) for k, xy, r, m in d.get("obstacles", [])],
             markers=[tuple(m) for m in d.get("markers", [])], options=dict(d.get("options", {})),
+            timing=dict(d.get("timing", {})),
         )
 
 
@@ -250,6 +319,7 @@ def simulate(
     stuck_time: float = STUCK_TIME,
     stuck_distance: float = STUCK_DISTANCE,
     world_seed: int | None = None,
+    inside_margin: float | None = INSIDE_MARGIN,
 ) -> Episode:
     """Run one closed-loop episode.
 
@@ -262,8 +332,10 @@ def simulate(
         seed: episode seed (sensor noise and dropouts); ``None`` uses ``scenario.seed``.
         solver: controller back end (``"ipopt"``, ``"grid"``, ...).
         controller_options: keyword arguments of :class:`~mobo.controller.Controller`,
-            merged over :data:`PLANT_CONTROLLER_DEFAULTS` for the plant.
-        plant_params: plant parameters merged over the scenario's (or the defaults).
+            merged over :data:`PLANT_CONTROLLER_DEFAULTS` for the plant; without
+            ``behaviours`` the loop uses :func:`default_behaviours`.
+        plant_params: plant parameters merged over :data:`PLANT_PARAM_DEFAULTS` and the
+            scenario's.
         record: keep the robot outline of every period and the obstacle outlines (figures).
         controller: any object with ``step(Observation) -> Command`` and ``reset()``
             used instead of building a :class:`~mobo.controller.Controller` (tests, stubs).
@@ -276,6 +348,8 @@ def simulate(
         stuck_distance: radius of the stuck test [m].
         world_seed: seed of the scenario's obstacle generators; ``None`` keeps the
             file's seed (the shipped, checked layout).
+        inside_margin: readings closer than ``radius + inside_margin`` [m] are moved out
+            to that distance (:func:`project_inside`); ``None`` passes them unchanged.
 
     Returns:
         The :class:`Episode`.
@@ -285,11 +359,12 @@ def simulate(
         ScenarioError, UnknownNameError: from the scenario, plant or sensor lookup.
 
     """
+    t_start = time.perf_counter()
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if plant is not None and plant != scn.plant:
         scn = dataclasses.replace(scn, plant=plant, plant_params={})
-    if plant_params:
-        scn = dataclasses.replace(scn, plant_params={**scn.plant_params, **plant_params})
+    scn = dataclasses.replace(scn, plant_params={**PLANT_PARAM_DEFAULTS.get(scn.plant, {}),
+                                                 **scn.plant_params, **(plant_params or {})})
     seed = scn.seed if seed is None else int(seed)
     if seed < 0:
         raise ConfigError("seed", f"must be >= 0, got {seed}")
@@ -311,6 +386,10 @@ def simulate(
     sensor = SENSORS.get(scn.sensor.kind)(**scn.sensor.params, seed=rng_sensor)
 
     opts = {**PLANT_CONTROLLER_DEFAULTS.get(scn.plant, {}), **(controller_options or {})}
+    if "behaviours" not in opts:
+        opts["behaviours"] = default_behaviours(scn.plant)
+    # no wall-clock budget in simulation: the same seed must give the same episode
+    opts.setdefault("budget", None)
     ctrl = controller if controller is not None else Controller(spec, method, solver, **opts)
     ctrl.reset()
 
@@ -358,16 +437,23 @@ def simulate(
     if math.hypot(gx - x, gy - y) <= scn.goal_tolerance:
         n_max = 0
         outcome = "success"
+    clk = time.perf_counter
+    t_sensor = t_ctrl = t_phys = t_rec = 0.0
     for k in range(n_max):
+        c0 = clk()
         clock["step"] = k
         pose = robot.pose()
         pts = sensor.read(space, robot.sensor_pose(), pose)
+        if inside_margin is not None:
+            pts = project_inside(pts, spec.radius + inside_margin)
         x, y, th = pose
         c, s = math.cos(th), math.sin(th)
         dx, dy = gx - x, gy - y
         goal = (c * dx + s * dy, -s * dx + c * dy)
         v_m, w_m = robot.velocity()
+        c1 = clk()
         cmd = ctrl.step(Observation(pts, goal, float(v_m), float(w_m)))
+        c2 = clk()
         robot.apply(cmd.v, cmd.omega)
         for j in range(n_sub):
             t = (k * n_sub + j) * dt
@@ -376,6 +462,10 @@ def simulate(
             world.step_moving(dt, t)
             space.step(dt)
         t = (k + 1) * period
+        c3 = clk()
+        t_sensor += c1 - c0
+        t_ctrl += c2 - c1
+        t_phys += c3 - c2
         measured.append((float(v_m), float(w_m)))
         commands.append((float(cmd.v), float(cmd.omega)))
         for n in names:
@@ -398,18 +488,20 @@ def simulate(
             if world.moving:
                 moving_outlines.append((t, [_outline_tuple(o) for o in world.obstacles_outline()
                                             if o.moving]))
+        done = None
         if contacts and stop_on_contact:
-            outcome = "collision"
-            break
-        if math.hypot(gx - new_pose[0], gy - new_pose[1]) <= scn.goal_tolerance:
-            outcome = "collision" if contacts else "success"
-            break
-        if stuck_n and k + 1 >= stuck_n:
+            done = "collision"
+        elif math.hypot(gx - new_pose[0], gy - new_pose[1]) <= scn.goal_tolerance:
+            done = "collision" if contacts else "success"
+        elif stuck_n and k + 1 >= stuck_n:
             p = np.asarray(poses[-stuck_n - 1:], float)[:, :2]
             if float(np.max(np.hypot(p[:, 0] - new_pose[0], p[:, 1] - new_pose[1]))) < \
                     stuck_distance:
-                outcome = "stuck"
-                break
+                done = "stuck"
+        t_rec += clk() - c3
+        if done is not None:
+            outcome = done
+            break
     else:
         if n_max > 0:
             outcome = "timeout"
@@ -433,11 +525,16 @@ def simulate(
         obstacles=[_outline_tuple(o) for o in world.obstacles_outline(0.0)] if record else [],
         moving_outlines=moving_outlines,
         markers=[(m.label, m.x, m.y) for m in scn.markers],
-        options={"controller": {k: v for k, v in opts.items() if _jsonable(v)},
+        options={"controller": {k: v for k, v in opts.items()
+                                if k != "behaviours" and _jsonable(v)},
                  "plant_params": {k: v for k, v in scn.plant_params.items() if _jsonable(v)},
                  "stop_on_contact": stop_on_contact, "stuck_time": stuck_time,
-                 "stuck_distance": stuck_distance, "world_seed": world.seed},
+                 "stuck_distance": stuck_distance, "world_seed": world.seed,
+                 "inside_margin": inside_margin,
+                 "behaviours": [str(b.key()) for b in getattr(ctrl, "behaviours", [])]},
     )
+    ep.timing = {"sensor": t_sensor, "controller": t_ctrl, "physics": t_phys, "record": t_rec,
+                 "total": time.perf_counter() - t_start}
     return ep
 
 
