@@ -1,0 +1,98 @@
+"""Does a prediction horizon N > 1 help? (issue 4, part 4; docs/results_horizon.md).
+
+Runs ``mobo.simulate(name, method="iwgp", plant="cylinder", seed=s, solver="ipopt",
+controller_options={"horizon": N})`` for every N, scenario and seed in a process pool, and
+prints one markdown table per N and scenario: success rate, episodes with contacts and
+contact events, mean time to goal over the successes, outcomes, the median and p99
+decision time (wall time of ``Controller.step``), the CPU time per step and the share of
+steps the planner answered. Per-episode records go to a CSV. Usage::
+
+    python docs/experiments/horizon_study.py [--horizons 1,3,5] [--seeds 0,1,2]
+        [--scenarios u_trap,corridor,dynamic] [--jobs 2] [--out horizon_study.csv]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from mobo import simulate
+from mobo.metrics import episode_record
+
+
+def one(job: tuple[str, int, int]) -> dict:
+    name, N, seed = job
+    c0, w0 = time.process_time(), time.perf_counter()
+    ep = simulate(name, method="iwgp", plant="cylinder", seed=seed, solver="ipopt",
+                  controller_options={"horizon": N}, record=False)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    r = episode_record(ep)
+    st = Counter(ep.status)
+    dt = np.asarray(ep.decision_time)
+    r.update(horizon=N, episode_cpu_s=cpu, episode_wall_s=wall,
+             cpu_ms_per_step=1000.0 * cpu / max(ep.steps, 1),
+             status=" ".join(f"{k}:{v}" for k, v in sorted(st.items())),
+             decision_ms_mean=1000.0 * float(dt.mean()) if dt.size else None)
+    return r
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--horizons", default="1,3,5")
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--scenarios", default="u_trap,corridor,dynamic")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(Path(os.environ.get("MOBO_CACHE", Path.home() / ".cache"
+                                                              / "mobo")) / "horizon_study.csv"))
+    a = ap.parse_args()
+    hs = [int(x) for x in a.horizons.split(",")]
+    seeds = [int(x) for x in a.seeds.split(",")]
+    names = a.scenarios.split(",")
+    # longest jobs first (large N) so that the pool stays busy to the end
+    jobs = [(n, h, s) for h in sorted(hs, reverse=True) for n in names for s in seeds]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(a.jobs) as ex:
+        res = list(ex.map(one, jobs))
+    wall = time.perf_counter() - t0
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    keys = list(res[0])
+    with out.open("w", newline="") as f:
+        w = csv.DictWriter(f, keys)
+        w.writeheader()
+        w.writerows(res)
+    print(f"{len(res)} episodes in {wall:.0f} s wall ({a.jobs} workers); records: {out}\n")
+    print("| scenario | N | success | with contact | contact events | time to goal [s] "
+          "| outcomes | decision median [ms] | decision p99 [ms] | CPU per step [ms] "
+          "| planner steps |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for n in names:
+        for h in hs:
+            rs = sorted((r for r in res if r["scenario"] == n and r["horizon"] == h),
+                        key=lambda r: r["seed"])
+            succ = sum(r["success"] for r in rs)
+            coll = sum(r["collided"] for r in rs)
+            events = sum(r["collisions"] for r in rs)
+            tg = [r["time_to_goal_s"] for r in rs if r["success"]]
+            outc = ", ".join(f"{r['seed']}:{r['outcome']}" for r in rs)
+            med = np.median([r["decision_ms_median"] for r in rs])
+            p99 = np.median([r["decision_ms_p99"] for r in rs])
+            cpu = np.median([r["cpu_ms_per_step"] for r in rs])
+            ok = sum(int(dict(x.split(":") for x in r["status"].split()).get("ok", 0))
+                     for r in rs)
+            steps = sum(r["steps"] for r in rs)
+            planner = f"{100.0 * ok / steps:.0f} %" if h > 1 else "-"
+            print(f"| {n} | {h} | {succ}/{len(rs)} | {coll}/{len(rs)} | {events} | "
+                  f"{np.mean(tg) if tg else float('nan'):.1f} | {outc} | {med:.1f} | {p99:.1f} | "
+                  f"{cpu:.1f} | {planner} |")
+
+
+if __name__ == "__main__":
+    main()
