@@ -225,26 +225,47 @@ def markdown(rows: list[dict[str, object]], dwa: dict[str, tuple[float, float, i
 
 
 def figure(rows: list[dict[str, object]], path: Path) -> None:
+    """Time vs gap: one panel per method, one colour per back end, median to p99 as a bar."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    marks = {"weighted": "o", "hierarchical": "s", "goal": "^", "iwgp": "D"}
-    for r in rows:
-        share = 1.0 - float(r["within_1e-3"]) if not math.isnan(r["within_1e-3"]) else 1.0
-        ax.scatter(r["median_ms"], max(share, 1e-4), marker=marks.get(r["method"], "x"),
-                   s=50, label=f"{r['method']}/{r['backend']}")
-        ax.annotate(f"{r['method'][:4]}/{r['backend']}", (r["median_ms"], max(share, 1e-4)),
-                    fontsize=6, xytext=(3, 3), textcoords="offset points")
-    ax.axhline(0.01, color="grey", lw=0.8, ls="--")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("median step() wall time [ms]")
-    ax.set_ylabel("share of cycles with gap > 1e-3 (floor 1e-4)")
-    ax.set_title("time vs gap to the dense exact grid")
-    fig.tight_layout()
+    methods = list(dict.fromkeys(str(r["method"]) for r in rows))
+    backends = list(dict.fromkeys(str(r["backend"]) for r in rows))
+    colours = plt.get_cmap("tab10")
+    ncol = 2 if len(methods) > 1 else 1
+    nrow = (len(methods) + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6 * ncol, 3.6 * nrow), squeeze=False,
+                             sharex=True, sharey=True)
+    floor = 1e-4
+    for ax, m in zip(axes.flat, methods, strict=False):
+        for r in rows:
+            if r["method"] != m:
+                continue
+            k = backends.index(str(r["backend"]))
+            share = float(r["within_1e-3"])
+            y = max(1.0 - share, floor) if not math.isnan(share) else 1.0
+            ax.plot([r["median_ms"], r["p99_ms"]], [y, y], color=colours(k % 10), lw=1.5,
+                    alpha=0.6)
+            ax.scatter([r["median_ms"]], [y], color=colours(k % 10), s=40, zorder=3,
+                       marker="os^Dv<>px*"[k % 10], label=str(r["backend"]))
+        ax.axhline(0.01, color="grey", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(m)
+        ax.grid(True, which="both", alpha=0.2)
+    for ax in axes[-1]:
+        ax.set_xlabel("step() wall time [ms]: median (marker) to p99")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"share with gap > 1e-3 (floor {floor:g})")
+    for ax in list(axes.flat)[len(methods):]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8,
+               frameon=False)
+    fig.suptitle("time vs gap to the dense exact grid (dashed: the 99 % bar)")
+    fig.tight_layout(rect=(0, 0.08 + 0.02 * ((len(labels) - 1) // 4), 1, 0.97))
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
