@@ -28,6 +28,7 @@ Needs a C compiler (``gcc`` or ``$CC``) when ``compile=True``; raises
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import shutil
 import subprocess
@@ -40,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from mobo.backends.base import BACKENDS, Backend, BackendConfig, BackendResult, Problem
-from mobo.backends.ipopt import point_slots, shared_parameters
+from mobo.backends.ipopt import point_slots
 from mobo.backends.rti import (
     Buffered,
     post_function,
@@ -171,15 +172,56 @@ def fused_step(qd: ca.Function, post: ca.Function, nx: int, ng: int, n_b: int, n
 
 
 class _Step:
-    """A fused step of one program with its buffers and numeric structure."""
+    """A fused step of one program with its buffers (the constant inputs set once)."""
 
     def __init__(self, fun: ca.Function, nx: int, ng: int, lbx_e: np.ndarray,
                  ubx_e: np.ndarray) -> None:
         self.ev = Buffered(fun)
         self.nx, self.ng = nx, ng
-        self.lbx_e, self.ubx_e = lbx_e, ubx_e
-        self.xe0 = np.clip(np.zeros(nx - 3), lbx_e, ubx_e)
-        self.lam: np.ndarray | None = None
+        a = self.ev.args
+        a[1][:] = np.clip(np.zeros(nx - 3), lbx_e, ubx_e)  # extras start (every program is
+        a[4][3:] = lbx_e  # linear in them, the QP finds them)
+        a[5][3:] = ubx_e
+        a[6][:] = 1.0
+        self.fresh = True  # no multipliers yet (lam input is 0)
+
+    def reset(self) -> None:
+        """Zero the multipliers fed to the next step."""
+        self.ev.args[3][:] = 0.0
+        self.fresh = True
+
+
+class _Parameters:
+    """Fills the shared parameter vector in place (the layout of ``parameter_layout``)."""
+
+    def __init__(self, config: BackendConfig, slots: int) -> None:
+        from mobo.backends.ipopt import parameter_layout
+
+        self.config = config
+        self.P = slots
+        self.offsets: dict[str, tuple[int, int]] = {}
+        off = 0
+        for name, size in parameter_layout(config, slots):
+            self.offsets[name] = (off, off + size)
+            off += size
+        self.size = off
+        self.out = np.zeros(off)
+
+    def fill(self, s: Any, pts: np.ndarray) -> np.ndarray:
+        """The vector for this cycle (unused point slots parked at ``FAR``)."""
+        from mobo.backends.ipopt import FAR
+
+        out, P, m = self.out, self.P, pts.shape[0]
+        out[: 2 * P] = FAR
+        out[:m] = pts[:, 0]
+        out[P:P + m] = pts[:, 1]
+        out[2 * P] = s.v_prev
+        out[2 * P + 1] = s.omega_prev
+        for b in self.config.behaviours:
+            for k, val in b.parameter_values(s).items():
+                lo, hi = self.offsets[k]
+                out[lo:hi] = val
+        return out
 
 
 _BUILT: dict[Any, tuple[dict[int, dict[str, Any]], dict[str, Any]]] = {}
@@ -280,12 +322,13 @@ class CompiledBackend(Backend):
             for name, (fun, lbx_e, ubx_e) in named.items():
                 nx = fun.nnz_in(0) + fun.nnz_in(1) + 1  # u0 (2) + extras (nx - 3) + free
                 self.steps[P][name] = _Step(fun, nx, fun.nnz_in(3), lbx_e, ubx_e)
+        self.params = {P: _Parameters(config, P) for P in self.slots}
 
     def reset(self) -> None:
         """Forget the multipliers (new episode)."""
         for named in self.steps.values():
             for st in named.values():
-                st.lam = None
+                st.reset()
 
     def solve(self, problem: Problem) -> BackendResult:
         """One fused RTI step per program of the method's sequence."""
@@ -295,54 +338,51 @@ class CompiledBackend(Backend):
         pts = select_points(self.options["points"], s, problem.window, cfg.max_points)
         P = next(n for n in self.slots if n >= pts.shape[0])
         steps = self.steps[P]
-        p_shared = shared_parameters(cfg, s, pts, P)
+        p_shared = self.params[P].fill(s, pts)
         n_shared = p_shared.shape[0]
-        scale = (max(box.v_hi - box.v_lo, 1e-6), max(box.w_hi - box.w_lo, 1e-6))
-        iters = 0
-        statuses: list[str] = []
+        v_lo, v_hi, w_lo, w_hi = box.v_lo, box.v_hi, box.w_lo, box.w_hi
+        dv, dw = max(v_hi - v_lo, 1e-6), max(w_hi - w_lo, 1e-6)
+        done: list[tuple[str, bool, float]] = []
 
         def run(name: str, warm: tuple[float, float], p_extra: np.ndarray | None) -> NLPResult:
-            nonlocal iters
             st = steps[name]
             a = st.ev.args
-            u0 = box.clip(*warm)
-            a[0][0], a[0][1] = u0
-            a[1][:] = st.xe0
+            u = a[0]
+            u[0] = min(max(warm[0], v_lo), v_hi)
+            u[1] = min(max(warm[1], w_lo), w_hi)
             a[2][:n_shared] = p_shared
             if p_extra is not None:
                 a[2][n_shared:] = p_extra
-            a[3][:] = 0.0 if st.lam is None else st.lam
-            a[4][:3] = (box.v_lo, box.w_lo, 0.0)
-            a[4][3:] = st.lbx_e
-            a[5][:3] = (box.v_hi, box.w_hi, 1.0)
-            a[5][3:] = st.ubx_e
-            a[6][:] = 1.0
-            a[6][0], a[6][1] = scale
+            lb, ub, sc = a[4], a[5], a[6]
+            lb[0], lb[1], lb[2] = v_lo, w_lo, 0.0
+            ub[0], ub[1], ub[2] = v_hi, w_hi, 1.0
+            sc[0], sc[1] = dv, dw
             st.ev()
             x, f, b, slack, lam = st.ev.res
-            iters += 1
-            ok = bool(np.isfinite(x).all() and np.isfinite(b).all() and np.isfinite(f[0]))
-            status = f"{name}: qp {'step' if ok else 'failed'}" + (
-                f", slack {slack[0]:.1e}" if ok and slack[0] > 1e-6 else "")
-            statuses.append(status)
+            ok = math.isfinite(float(x.sum() + b.sum() + f[0]))
+            done.append((name, ok, float(slack[0])))
             if not ok:
-                st.lam = None
-                return NLPResult(u0[0], u0[1], float("nan"), False, b.copy(), iters,
-                                 status=status, converged=False)
-            st.lam = lam.copy()
-            return NLPResult(float(x[0]), float(x[1]), float(f[0]), True, b.copy(), iters,
-                             st.lam[P + 1:], x[3:].copy(), status, False)
+                st.reset()
+                return NLPResult(float(u[0]), float(u[1]), float("nan"), False, b.copy(),
+                                 len(done), status=f"{name}: qp failed", converged=False)
+            a[3][:] = lam  # the multipliers feed the next cycle's Lagrangian Hessian
+            st.fresh = False
+            return NLPResult(float(x[0]), float(x[1]), float(f[0]), True, b.copy(), len(done),
+                             lam[P + 1:].copy(), x[3:].copy(), f"{name}: qp step", False)
 
         try:
             res = cfg.method.solve(run, problem.warm, s)
         except RuntimeError as e:  # CasADi raises RuntimeError on evaluation errors
             return BackendResult(False, time=time.perf_counter() - t0, status=f"error: {e}")
         dt = time.perf_counter() - t0
+        status = "; ".join(f"{n}: qp {'step' if ok else 'failed'}"
+                           + (f", slack {sl:.1e}" if ok and sl > 1e-6 else "")
+                           for n, ok, sl in done)
         info = {"nlp_points": P, "converged": False, "qp_solver": self.options["qp_solver"]}
         if not res.success:
-            return BackendResult(False, res.v, res.omega, iters, dt,
-                                 f"qp failed ({'; '.join(statuses)})", info)
-        return BackendResult(True, res.v, res.omega, iters, dt, "; ".join(statuses), info)
+            return BackendResult(False, res.v, res.omega, len(done), dt, f"qp failed ({status})",
+                                 info)
+        return BackendResult(True, res.v, res.omega, len(done), dt, status, info)
 
 
 BACKENDS.add("compiled", CompiledBackend)
