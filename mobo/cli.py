@@ -22,6 +22,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "run": ("mobo.run", "simulate one scenario; summary, --plot figure, --gif animation"),
     "compare": ("mobo.compare", "run scenarios x methods x seeds and print the paper's Table 1"),
+    "barn": ("mobo.barn", "the BARN benchmark: 300 worlds, its protocol and score (docs/barn.md)"),
+    "sweep": ("mobo.sweep", "scenario x method x plant x seed grids on all cores or on Dask"),
+    "report": ("mobo.report", "Table 1 markdown and figures from a results file"),
 }
 
 
