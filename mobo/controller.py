@@ -201,10 +201,11 @@ class Controller:
             (centred on the previous command; for plants whose measured velocity lags,
             e.g. the snake's gait-cycle average).
         budget: wall-time budget of one ``step`` [s]; ``"auto"`` is half the control
-            period; the default is :data:`DEFAULT_BUDGET` (``"auto"``); ``None`` disables it (reproducible runs: the closed loop
-            uses ``None``). With a budget the back end runs in a worker thread and
-            ``step`` returns the best exact candidate found so far, status ``"late"``,
-            when the back end has not answered in time; the polish stops early.
+            period; the default is :data:`DEFAULT_BUDGET` (``"auto"``); ``None`` disables
+            it (reproducible runs: the closed loop uses ``None``). With a budget the back
+            end runs in a worker thread and ``step`` returns the best exact candidate
+            found so far, status ``"late"``, when the back end has not answered in time;
+            the polish stops early.
         faults: a :class:`FaultModel`: each cycle each behaviour's output is lost with
             probability 1 - p_i; the method fuses the survivors (weight intervals
             renormalised); fewer than k survivors is a failed output and the safe

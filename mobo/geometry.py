@@ -211,6 +211,8 @@ def surrogate_point_distance(
         max_range: distance cap L [m].
         width: smooth-step width [m].
         v_eps: speed floor [m/s].
+        margin: conservative shift of the step, in widths (the step is centred at
+            r + margin * width).
 
     Returns:
         A CasADi expression of the distance [m]; not clipped above (values above

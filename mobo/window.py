@@ -33,7 +33,8 @@ class Window:
 
     def clip(self, v: float, omega: float) -> tuple[float, float]:
         """Project a command into the window."""
-        return (float(np.clip(v, self.v_lo, self.v_hi)), float(np.clip(omega, self.w_lo, self.w_hi)))
+        return (float(np.clip(v, self.v_lo, self.v_hi)),
+                float(np.clip(omega, self.w_lo, self.w_hi)))
 
     def grid(self, nv: int, nw: int) -> tuple[np.ndarray, np.ndarray]:
         """A regular nv x nw grid over the window, flattened (K = nv * nw)."""

@@ -110,7 +110,7 @@ class Backend(ABC):
     def solve(self, problem: Problem) -> BackendResult:
         """Return a command for the problem (never raises for a numerical failure)."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, a no-op by default
         """Forget warm-start state (new episode)."""
 
 

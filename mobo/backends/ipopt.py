@@ -214,7 +214,8 @@ class NLPBackend(Backend):
             return BackendResult(False, time=time.perf_counter() - t0, status=f"error: {e}")
         dt = time.perf_counter() - t0
         if not res.success:
-            return BackendResult(False, res.v, res.omega, iters, dt, f"solver failed ({res.status})")
+            return BackendResult(False, res.v, res.omega, iters, dt,
+                                 f"solver failed ({res.status})")
         return BackendResult(True, res.v, res.omega, iters, dt,
                              "ok" if res.converged else f"not converged ({res.status})",
                              {"nlp_points": P, "converged": res.converged})

@@ -42,7 +42,8 @@ class Behaviour(ABC):
     ) -> None:
         lo, hi = (float(interval[0]), float(interval[1]))
         if not (0.0 <= lo <= hi <= 1.0):
-            raise ConfigError(f"{self.name}.interval", f"need 0 <= low <= high <= 1, got {interval}")
+            raise ConfigError(f"{self.name}.interval",
+                              f"need 0 <= low <= high <= 1, got {interval}")
         w = 0.5 * (lo + hi) if weight is None else float(weight)
         if not (lo - 1e-12 <= w <= hi + 1e-12):
             raise ConfigError(f"{self.name}.weight", f"{w} is outside the interval {interval}")

@@ -34,7 +34,9 @@ class Smoothness(Behaviour):
         s = cands.situation
         dv = s.spec.accel_max * s.spec.period
         dw = s.spec.alpha_max * s.spec.period
-        return 1.0 / (1.0 + ((cands.v - s.v_prev) / dv) ** 2 + ((cands.omega - s.omega_prev) / dw) ** 2)
+        ev = (cands.v - s.v_prev) / dv
+        ew = (cands.omega - s.omega_prev) / dw
+        return 1.0 / (1.0 + ev * ev + ew * ew)
 
     def expression(self, sym: SymbolicCandidate) -> Any:
         """The same rational function of the shared parameters prev.v, prev.omega."""

@@ -43,7 +43,7 @@ class Hierarchical(Method):
         return super().key() + (self.tolerance,)
 
     def loss(self, scores: np.ndarray) -> np.ndarray:
-        """A scalarisation for reporting only: priority-weighted scores (selection is lexicographic)."""
+        """Priority-weighted scores, for reporting only (selection is lexicographic)."""
         scale = np.array([10.0 ** -(k * 3) for k in range(self.n)])
         return -(scores[:, self.order] @ scale)
 
@@ -62,8 +62,11 @@ class Hierarchical(Method):
         return int(keep[np.argmin(tb)])
 
     def gap(self, s_cmd: np.ndarray, s_ref: np.ndarray) -> float:
-        """First stage (in priority order) where the command falls short of the reference by more
-        than the tolerance (earlier stages) or at all (last stage); 0 if it is never short.
+        """Shortfall of the command against the reference at the first stage that decides.
+
+        Stages are taken in priority order: an earlier stage counts when the command
+        falls short by more than the tolerance, the last stage when it falls short at
+        all; 0 if it is never short.
         """
         for k, i in enumerate(self.order):
             diff = float(s_ref[i] - s_cmd[i])

@@ -91,7 +91,8 @@ class IWGP(Method):
     def __init__(self, behaviours: Sequence[Behaviour], satisfice: bool = True) -> None:
         super().__init__(behaviours)
         if self.lo.sum() > 1 + 1e-12 or self.hi.sum() < 1 - 1e-12:
-            raise ConfigError("intervals", "the weight polytope is empty: need sum(lo) <= 1 <= sum(hi)")
+            raise ConfigError("intervals",
+                              "the weight polytope is empty: need sum(lo) <= 1 <= sum(hi)")
         self.satisfice = bool(satisfice)
 
     def key(self) -> tuple[Any, ...]:
@@ -156,7 +157,7 @@ class IWGP(Method):
         )}
 
     def solve(self, run: Run, warm: tuple[float, float], situation: Situation) -> NLPResult:
-        """Min-max first; if every aspiration can be met, the satisfactory command nearest u_prev."""
+        """Min-max first; if every aspiration can be met, the satisfactory one nearest u_prev."""
         res = run("minmax", warm, None)
         if self.satisfice and res.success and res.f <= 1e-4:
             res2 = run("satisfice", (res.v, res.omega), None)

@@ -1,4 +1,4 @@
-"""Weighted sum: max sum_i w_i b_i(u) with fixed weights inside the intervals (formulation eq. M1)."""
+"""Weighted sum: max sum_i w_i b_i(u), fixed weights inside the intervals (formulation M1)."""
 
 from __future__ import annotations
 

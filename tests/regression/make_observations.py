@@ -20,8 +20,8 @@ FOV = math.pi
 RANGE = 1.2
 
 
-def scan(segments: list[tuple[float, float, float, float]], circles: list[tuple[float, float, float]]
-         ) -> list[list[float]]:
+def scan(segments: list[tuple[float, float, float, float]],
+         circles: list[tuple[float, float, float]]) -> list[list[float]]:
     """Cast BEAMS rays from the origin against segments (x1, y1, x2, y2) and circles (x, y, r)."""
     pts = []
     for a in np.linspace(-FOV / 2, FOV / 2, BEAMS):
