@@ -14,16 +14,23 @@ Only u_0 is applied; the next cycle plans again (receding horizon).
 
 **The behaviours along the path.** Stage k (k = 0 .. N) is the arc of the stage command
 from pose_k: u_k for k < N, and for the terminal stage k = N the last command u_{N-1}
-continued from pose_N. D_k is the exact arc distance (:func:`mobo.geometry.arc_distance`)
-of stage k with the obstacle points in pose_k's frame, capped at L. s_k = T sum_{j<k} v_j
-is the path length travelled before stage k and l_k = v_k T the length of segment k.
+continued from pose_N at a speed of at least accel_max T (:func:`terminal_floor`). D_k is
+the exact arc distance (:func:`mobo.geometry.arc_distance`) of stage k with the obstacle
+points in pose_k's frame, capped at L. s_k = T sum_{j<k} v_j is the path length travelled
+before stage k and l_k = v_k T the length of segment k.
+
+The floor matters for plans that brake to a stop: standing still or turning in place
+sweeps nothing, so with the one-step convention (D = L at v = 0) a plan that stops just
+in front of a wall would score the full clearance, and the receding horizon would keep
+postponing the stop while creeping along the wall (seen in the corridor study). A
+stopped plan is instead judged by where it can move off to within one more period.
 
 - **Clearance** (:class:`~mobo.behaviours.Clearance`): the free path length along the whole
   predicted path, segment by segment, then the terminal arc:
   ``F = min(L, s_N + D_N, min over k < N with D_k < l_k of s_k + D_k)``, and b = F / L.
   This is the distance the disc travels along the piecewise-arc path (extended by the
-  terminal arc) before its first contact, capped at L. For N = 1 it is the one-step
-  clearance.
+  terminal arc) before its first contact, capped at L. For a constant plan with
+  v >= accel_max T (so also for N = 1) it is the one-step clearance.
 - **Heading** (:class:`~mobo.behaviours.Heading`): the one-step heading rule applied at
   the end of the horizon: the error is wrap(theta_N + omega_{N-1} T_h - bearing_N), with
   theta_N the predicted heading after N periods, T_h the behaviour's own look-ahead and
@@ -40,8 +47,12 @@ is the path length travelled before stage k and l_k = v_k T the length of segmen
 **Fusion.** Exactly as the one-step controller, with plans in place of commands:
 
 1. *Exact face.* A set of candidate plans is scored exactly and the controller's method
-   selects with ``method.select(scores, ok, first_commands)`` (ties go to the first
-   command nearest the previous command). The candidates are the constant plan
+   selects with ``method.select(scores, ok, first_commands)``. Ties, and the iwgp
+   satisficing rule "the satisfactory command nearest the previous one", are measured
+   against the command the previous plan scheduled for this period (its u_1; the
+   previous command when there is no previous plan), so that a satisfactory plan is
+   kept rather than postponed one period at a time (:meth:`HorizonPlanner.reference`).
+   The candidates are the constant plan
    "hold ``warm``" (the best one-step candidate), the previous cycle's plan shifted by
    one period, and shooting plans: every first command of the coarse window grid plus
    the previous command, followed by ramps at the acceleration limits toward a speed
@@ -51,8 +62,10 @@ is the path length travelled before stage k and l_k = v_k T the length of segmen
    (``method.programs(b, sym)``) over the 2N controls, with the path behaviours as CasADi
    SX expressions and ``sym.v``, ``sym.omega`` the first command. Built once per
    configuration (method, robot, L, N, point slots, options) and cached; IPOPT,
-   warm-started at the best exact candidate plans and limited to one coarse window cell
-   around them (a trust region per command). The clearance is an epigraph variable
+   warm-started at the best exact candidate plan (``HorizonPlanner.nlp_starts`` of them)
+   and limited to one coarse window cell around it (a trust region per command), with
+   the points that bound some stage of the exact plans inside that box
+   (:func:`relevant_plan_points`). The clearance is an epigraph variable
    ``free``: free L <= s_N + D~_N,i and free L <= s_k + h_k,i for k < N, where D~ is the
    smooth per-point surrogate (:func:`mobo.geometry.surrogate_point_distance`) and
    h_k,i = L + (D~_k,i - L) sigma((l_k - D~_k,i) / w) keeps a contact only if it lies
@@ -68,6 +81,7 @@ plan is admissible; the controller then takes its one-step decision.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -149,13 +163,13 @@ def rollout(v: np.ndarray, omega: np.ndarray, period: float) -> np.ndarray:
 
 
 def _stage_point_distances(v: np.ndarray, omega: np.ndarray, poses: np.ndarray,
-                           points: np.ndarray, radius: float,
-                           max_range: float) -> tuple[np.ndarray, np.ndarray]:
+                           points: np.ndarray, radius: float, max_range: float,
+                           floor: float) -> tuple[np.ndarray, np.ndarray]:
     """Per-point stage distances (K, N + 1, M') and the indices (M',) of the points kept."""
     reach = max_range + radius + float(np.max(np.hypot(poses[..., 0], poses[..., 1])))
     keep = np.flatnonzero(np.einsum("ij,ij->i", points, points) <= reach * reach)
     pts = points[keep]
-    vs = np.concatenate([v, v[:, -1:]], axis=1)
+    vs = np.concatenate([v, np.maximum(v[:, -1:], floor)], axis=1)
     ws = np.concatenate([omega, omega[:, -1:]], axis=1)
     c, s = np.cos(poses[..., 2])[..., None], np.sin(poses[..., 2])[..., None]
     dx = pts[None, None, :, 0] - poses[..., 0:1]
@@ -170,10 +184,11 @@ def _stage_point_distances(v: np.ndarray, omega: np.ndarray, poses: np.ndarray,
 
 
 def stage_distances(v: np.ndarray, omega: np.ndarray, poses: np.ndarray, points: np.ndarray,
-                    radius: float, max_range: float) -> np.ndarray:
+                    radius: float, max_range: float, floor: float = 0.0) -> np.ndarray:
     """Exact arc distance D_k of every stage of every plan (module docstring).
 
-    Stage k < N is command k from pose k; stage N is the last command from pose N.
+    Stage k < N is command k from pose k; stage N is the last command from pose N, at a
+    speed of at least ``floor``.
 
     Args:
         v: speeds (K, N) [m/s].
@@ -182,6 +197,7 @@ def stage_distances(v: np.ndarray, omega: np.ndarray, poses: np.ndarray, points:
         points: obstacle points (M, 2) in the robot frame [m].
         radius: disc radius [m].
         max_range: cap L [m].
+        floor: least speed of the terminal arc [m/s].
 
     Returns:
         (K, N + 1) distances [m] in [0, max_range].
@@ -190,7 +206,7 @@ def stage_distances(v: np.ndarray, omega: np.ndarray, poses: np.ndarray, points:
     K, N = v.shape
     if points.shape[0] == 0:
         return np.full((K, N + 1), float(max_range))
-    d, keep = _stage_point_distances(v, omega, poses, points, radius, max_range)
+    d, keep = _stage_point_distances(v, omega, poses, points, radius, max_range, floor)
     if keep.size == 0:
         return np.full((K, N + 1), float(max_range))
     return d.min(axis=-1)
@@ -209,7 +225,7 @@ def relevant_plan_points(s: Situation, v: np.ndarray, omega: np.ndarray, per_sta
         return pts
     poses = rollout(v, omega, s.spec.period)
     d, keep = _stage_point_distances(v, omega, poses, pts, s.spec.radius + margin,
-                                     s.sensing_range)
+                                     s.sensing_range, terminal_floor(s.spec))
     if keep.size == 0:
         return pts[:0]
     m = min(per_stage, keep.size)
@@ -218,6 +234,11 @@ def relevant_plan_points(s: Situation, v: np.ndarray, omega: np.ndarray, per_sta
     sel = keep[np.unique(idx[hit])]
     sel = sel[np.argsort(np.einsum("ij,ij->i", pts[sel], pts[sel]))]
     return pts[sel]
+
+
+def terminal_floor(spec: Any) -> float:
+    """Least speed of the terminal arc [m/s]: one period's acceleration, accel_max T."""
+    return float(spec.accel_max * spec.period)
 
 
 def path_free_length(v: np.ndarray, distance: np.ndarray, period: float,
@@ -248,7 +269,7 @@ def score_plans(behaviours: list[Any], s: Situation, v: np.ndarray,
     K, N = v.shape
     spec, L, T = s.spec, s.sensing_range, s.spec.period
     poses = rollout(v, omega, T)
-    dist = stage_distances(v, omega, poses, s.points, spec.radius, L)
+    dist = stage_distances(v, omega, poses, s.points, spec.radius, L, terminal_floor(spec))
     free = path_free_length(v, dist, T, L)
     vs = np.concatenate([v, v[:, -1:]], axis=1)
     ok = np.asarray((vs <= np.sqrt(2.0 * spec.a_brake * dist) + 1e-12).all(axis=1))
@@ -414,9 +435,10 @@ def build_nlp(method: Any, spec: Any, L: float, N: int, P: int,
         s_k = ca.SX(0)
         for k in range(N + 1):
             vk, wk = (V[k], W[k]) if k < N else (V[N - 1], W[N - 1])
+            va = vk if k < N else ca.fmax(vk, terminal_floor(spec))  # the terminal arc's speed
             c, sn = ca.cos(pth[k]), ca.sin(pth[k])
             dx, dy = xs - px[k], ys - py[k]
-            d: Any = surrogate_point_distance(vk, wk, c * dx + sn * dy, -sn * dx + c * dy,
+            d: Any = surrogate_point_distance(va, wk, c * dx + sn * dy, -sn * dx + c * dy,
                                               spec.radius, L)
             if k < N:
                 seg = 0.5 * (1.0 + ca.tanh((vk * T - d) / SEGMENT_WIDTH))
@@ -505,8 +527,8 @@ class HorizonPlanner:
         sv, sw = shooting_plans(spec, v0, w0, N)
         parts_v = [np.full((1, N), warm[0]), sv]
         parts_w = [np.full((1, N), warm[1]), sw]
-        last = self._last
-        if last is not None and last[0][0] == s.v_prev and last[1][0] == s.omega_prev:
+        last = self._previous_plan(s)
+        if last is not None:
             # last cycle's plan (its first command was applied), shifted by one period
             lv = np.append(last[0][1:], last[0][-1])[None]
             lw = np.append(last[1][1:], last[1][-1])[None]
@@ -515,8 +537,32 @@ class HorizonPlanner:
             parts_w.append(lw)
         return _unique_rows(np.concatenate(parts_v), np.concatenate(parts_w))
 
+    def _previous_plan(self, s: Situation) -> tuple[np.ndarray, np.ndarray] | None:
+        """Last cycle's plan if its first command is the one applied since (else None)."""
+        last = self._last
+        if last is not None and last[0][0] == s.v_prev and last[1][0] == s.omega_prev:
+            return last
+        return None
+
+    def reference(self, s: Situation) -> Situation:
+        """The situation whose "previous command" the selection's tie-break measures against.
+
+        That is the command the previous plan scheduled for this period (its u_1), when
+        there is one: among equally good plans, and for the iwgp satisficing rule, the
+        plan that keeps the previous plan's schedule wins. Measured against the applied
+        command u_0 instead, a satisfactory plan that postpones a needed turn would be
+        preferred every cycle, and the turn would never come.
+        """
+        last = self._previous_plan(s)
+        if last is None or self.N < 2:
+            return s
+        return dataclasses.replace(s, v_prev=float(last[0][1]), omega_prev=float(last[1][1]))
+
     def select(self, s: Situation, pool: PlanScores) -> int:
-        """The method's choice among exactly scored plans (-1: none admissible)."""
+        """The method's choice among exactly scored plans (-1: none admissible).
+
+        ``s`` gives the tie-break's reference command (see :meth:`reference`).
+        """
         first = Candidates(pool.v[:, 0], pool.omega[:, 0], s)
         return int(self.controller.method.select(pool.scores, pool.ok, first))
 
@@ -543,8 +589,9 @@ class HorizonPlanner:
         ctrl = self.controller
         behaviours = ctrl.method.behaviours
         V, W = self.candidates(s, window, warm)
+        ref = self.reference(s)
         pool = score_plans(behaviours, s, V, W)
-        j = self.select(s, pool)
+        j = self.select(ref, pool)
         diag.update(horizon=self.N, horizon_plans=len(pool))
         if j < 0:
             diag["horizon_status"] = "no admissible plan"
@@ -552,7 +599,7 @@ class HorizonPlanner:
             return None
         n_exact = len(pool)
         if ctrl.solver_name != "grid":
-            pool, j = self._refine(s, window, pool, j, deadline, diag)
+            pool, j = self._refine(s, ref, window, pool, j, deadline, diag)
         diag.update(horizon_nlp_accepted=bool(j >= n_exact),
                     horizon_plan=[[float(a), float(b)] for a, b in zip(pool.v[j], pool.omega[j],
                                                                       strict=True)],
@@ -565,9 +612,13 @@ class HorizonPlanner:
         return v, w
 
     # --------------------------------------------------------------------------------------
-    def _refine(self, s: Situation, window: Any, pool: PlanScores, j: int,
+    def _refine(self, s: Situation, ref: Situation, window: Any, pool: PlanScores, j: int,
                 deadline: float | None, diag: dict[str, Any]) -> tuple[PlanScores, int]:
-        """Run the plan NLP from the best exact plans; select over the enlarged pool."""
+        """Run the plan NLP from the best exact plans; select over the enlarged pool.
+
+        ``s`` scores, ``ref`` carries the tie-break's reference command (the NLP's
+        ``prev.v``, ``prev.omega`` parameters, used by the iwgp satisficing program).
+        """
         from mobo.backends.ipopt import DEFAULT_IPOPT_OPTIONS, point_slots
 
         ctrl, N = self.controller, self.N
@@ -584,7 +635,7 @@ class HorizonPlanner:
                 break
             sub = PlanScores(*(getattr(pool, f)[keep] for f in
                                ("v", "omega", "scores", "ok", "free", "poses", "distance")))
-            starts.append(int(keep[self.select(s, sub)]))
+            starts.append(int(keep[self.select(ref, sub)]))
             rest = keep
         nv, nw = ctrl.warm_grid
         tv = (window.v_hi - window.v_lo) / (nv - 1)
@@ -614,7 +665,7 @@ class HorizonPlanner:
                 break
             t1 = time.perf_counter()
             wv, ww = pool.v[st], pool.omega[st]
-            p_shared = self._parameters(s, behaviours=method.behaviours, P=P, slots=slots,
+            p_shared = self._parameters(ref, behaviours=method.behaviours, P=P, slots=slots,
                                         goal=goal, warm=pool, index=st)
             lbx = np.concatenate([np.maximum(0.0, wv - tv), np.maximum(-spec.omega_max, ww - tw)])
             ubx = np.concatenate([np.minimum(spec.v_max, wv + tv),
@@ -671,7 +722,7 @@ class HorizonPlanner:
         X = np.stack(results)
         nv_, nw_ = project_plans(ctrl.robot, window, X[:, :N], X[:, N:])
         pool = pool.concat(score_plans(method.behaviours, s, nv_, nw_))
-        j2 = self.select(s, pool)
+        j2 = self.select(ref, pool)
         return pool, (j if j2 < 0 else j2)
 
     def _parameters(self, s: Situation, *, behaviours: list[Any], P: int, slots: np.ndarray,

@@ -14,6 +14,7 @@ from mobo.horizon import (
     rollout,
     score_plans,
     shooting_plans,
+    terminal_floor,
 )
 from mobo.window import Window
 from tests.conftest import ROBOT
@@ -56,7 +57,9 @@ def brute_free_length(v, w, points, radius, L, period, step=1e-4):
     pts = np.asarray(points, float).reshape(-1, 2)
     x = y = th = 0.0
     s0 = 0.0
-    segs = [(vk, wk, vk * period) for vk, wk in zip(v, w, strict=True)] + [(v[-1], w[-1], L)]
+    # the terminal arc continues the last command, at a speed of at least accel_max T
+    segs = [(vk, wk, vk * period) for vk, wk in zip(v, w, strict=True)]
+    segs.append((max(v[-1], terminal_floor(ROBOT)), w[-1], L))
     if (np.hypot(pts[:, 0], pts[:, 1]) <= radius).any():
         return 0.0
     for vk, wk, length in segs:
@@ -139,16 +142,17 @@ def test_rollout_of_constant_plan_is_the_arc():
 
 
 def test_constant_plan_clearance_is_the_one_step_clearance():
-    """The path clearance of a constant plan equals the one-step exact arc distance."""
+    """The path clearance of a constant plan equals the one-step exact arc distance (for
+    speeds of at least the terminal floor accel_max T)."""
     rng = np.random.default_rng(3)
     c = ctrl("weighted", horizon=4)
     for _ in range(60):
         pts = rng.uniform([-0.3, -0.8], [0.9, 0.8], size=(6, 2))
         obs = Observation(pts, (1.0, 0.0), v=0.1, omega=0.0)
         s, _ = c._situation(obs)
-        v = rng.uniform(0.0, 0.3, 8)
+        v = rng.uniform(terminal_floor(ROBOT), 0.3, 8)
         w = rng.uniform(-1.5, 1.5, 8)
-        v[:2] = 0.0
+        v[0] = terminal_floor(ROBOT)
         ps = score_plans(c.method.behaviours, s, np.repeat(v[:, None], 4, 1),
                          np.repeat(w[:, None], 4, 1))
         ref = arc_distance(v, w, s.points, s.spec.radius, s.sensing_range)
@@ -224,6 +228,34 @@ def test_nlp_never_worse_than_exact_candidates(method):
             losses.append(float(c.method.loss(sc.scores)[0]))
         if len(losses) == 2:
             assert losses[1] <= losses[0] + 1e-9
+
+
+def test_stopping_plan_gets_no_free_range():
+    """A plan that brakes to a stop in front of a wall is scored by where it can move off
+    to (the terminal arc at speed accel_max T), not credited with the full range L."""
+    c = ctrl("iwgp", horizon=5)
+    wall = np.column_stack([np.full(21, 0.2), np.linspace(-0.5, 0.5, 21)])
+    s, _ = c._situation(Observation(wall, (2.0, 0.0), v=0.1, omega=0.0))
+    V = np.array([[0.1, 0.075, 0.05, 0.025, 0.0]])
+    ps = score_plans(c.method.behaviours, s, V, np.zeros_like(V))
+    assert ps.ok[0]
+    moved = V.sum() * ROBOT.period
+    assert ps.free[0] == pytest.approx(0.2 - c.geometry_spec.radius, abs=1e-9)
+    assert ps.free[0] < moved + 0.2
+
+
+def test_reference_is_the_scheduled_command():
+    """Ties and the iwgp satisficing rule measure against the previous plan's u_1, so a
+    satisfactory plan is kept instead of postponed."""
+    c = ctrl("iwgp", horizon=3)
+    assert "horizon_plan" in c.step(OBS[1]).diagnostics
+    planner = c._planner
+    s, _ = c._situation(OBS[1])
+    last = planner._last
+    ref = planner.reference(s)
+    assert (ref.v_prev, ref.omega_prev) == (last[0][1], last[1][1])
+    planner.reset()
+    assert planner.reference(s) is s
 
 
 def test_projection_gives_the_chained_window():

@@ -16,9 +16,10 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import sys
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -58,8 +59,15 @@ def main() -> None:
     # longest jobs first (large N) so that the pool stays busy to the end
     jobs = [(n, h, s) for h in sorted(hs, reverse=True) for n in names for s in seeds]
     t0 = time.perf_counter()
+    res = []
     with ProcessPoolExecutor(a.jobs) as ex:
-        res = list(ex.map(one, jobs))
+        futs = [ex.submit(one, j) for j in jobs]
+        for fut in as_completed(futs):
+            r = fut.result()
+            res.append(r)
+            print(f"[{time.perf_counter() - t0:5.0f} s] {r['scenario']} N={r['horizon']} "
+                  f"seed={r['seed']}: {r['outcome']}, {r['steps']} steps, "
+                  f"{r['episode_wall_s']:.0f} s", file=sys.stderr, flush=True)
     wall = time.perf_counter() - t0
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
