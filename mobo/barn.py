@@ -322,13 +322,21 @@ def _register_plant() -> None:
 _register_plant()
 
 
-def jackal_spec(params: dict[str, Any] | None = None) -> Any:
-    """The :class:`~mobo.controller.RobotSpec` of the ``jackal`` plant."""
+def jackal_spec(params: dict[str, Any] | None = None, brake: float | None = None) -> Any:
+    """The :class:`~mobo.controller.RobotSpec` of the ``jackal`` plant.
+
+    Args:
+        params: overrides of :data:`JACKAL`.
+        brake: braking deceleration the controller's admissibility test assumes [m/s^2]
+            (``None``: the plant's ``accel_max``).
+
+    """
     from mobo.controller import RobotSpec
 
     p = {**JACKAL, **(params or {})}
     return RobotSpec(radius=p["radius"], v_max=p["v_max"], omega_max=p["omega_max"],
-                     accel_max=p["accel_max"], alpha_max=p["alpha_max"], period=p["period"])
+                     accel_max=p["accel_max"], alpha_max=p["alpha_max"], period=p["period"],
+                     brake_max=brake)
 
 
 def decimate(points: Any, cell: float) -> np.ndarray:
@@ -364,12 +372,14 @@ class BarnController:
         voxel: decimation cell of the scan [m] (0 keeps every point).
         sight: line-of-sight clearance of the waypoint beyond the robot radius [m]
             (:meth:`~mobo.guide.CostToGo.waypoint`); ``None`` takes the look-ahead point.
+        recovery: a controller with the bare robot radius (no safety margin), used while an
+            observed point lies inside the main controller's inflated disc (``None``: never).
 
     """
 
     def __init__(self, controller: Any, guide: Any = None, localiser: Localiser | None = None,
                  lookahead: float = 1.0, voxel: float = 0.05,
-                 sight: float | None = 0.05) -> None:
+                 sight: float | None = 0.05, recovery: Any = None) -> None:
         if guide is not None and localiser is None:
             raise ConfigError("localiser", "a guide needs a localiser")
         self.controller = controller
@@ -378,6 +388,9 @@ class BarnController:
         self.lookahead = float(lookahead)
         self.voxel = float(voxel)
         self.sight = sight
+        self.recovery = recovery
+        self._inflated = float(getattr(controller, "geometry_spec", controller.robot).radius)
+        self.recoveries = 0
         self.behaviours = controller.behaviours
         self.method_name = controller.method_name
         self.solver_name = controller.solver_name
@@ -385,6 +398,9 @@ class BarnController:
     def reset(self) -> None:
         """Start a new episode."""
         self.controller.reset()
+        if self.recovery is not None:
+            self.recovery.reset()
+        self.recoveries = 0
 
     def step(self, obs: Any) -> Any:
         """Decimate the scan, swap the goal for the waypoint, and step the controller."""
@@ -396,7 +412,14 @@ class BarnController:
             dx, dy = wx - x, wy - y
             goal = (c * dx + s * dy, -s * dx + c * dy)
         pts = decimate(obs.points, self.voxel)
-        return self.controller.step(dataclasses.replace(obs, points=pts, goal=goal))
+        o = dataclasses.replace(obs, points=pts, goal=goal)
+        if self.recovery is not None and len(pts) and \
+                float(np.min(np.einsum("ij,ij->i", pts, pts))) < self._inflated ** 2:
+            # inside its own safety margin every arc of the main controller has zero free
+            # length: the bare-radius controller steers out of the margin
+            self.recoveries += 1
+            return self.recovery.step(o)
+        return self.controller.step(o)
 
 
 # ----------------------------------------------------------------------------- an episode
@@ -416,13 +439,16 @@ BEHAVIOURS: dict[str, dict[str, Any]] = {
 LOOKAHEAD = 1.5
 SIGHT = 0.02
 VOXEL = 0.05
-#: Readings closer than radius + safety margin + this [m] are moved out to that distance.
-INSIDE_EPS = 0.005
+#: Braking deceleration the admissibility test assumes [m/s^2]: half the plant's, so an
+#: admissible arc stays admissible while the robot brakes along a slightly different path.
+BRAKE = 0.5
+#: Readings inside the bare radius plus this [m] (range noise) are moved out to it.
+INSIDE_MARGIN = 0.002
 
 
 #: Keyword arguments of :func:`run_episode` a sweep task's options may set.
 EPISODE_OPTIONS = ("controller_options", "behaviour_options", "plant_params", "lookahead",
-                   "sight", "voxel", "stuck_time")
+                   "sight", "voxel", "recovery", "brake", "stuck_time")
 
 
 def behaviours(options: dict[str, dict[str, Any]] | None = None) -> list[Any]:
@@ -440,7 +466,9 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
                 behaviour_options: dict[str, dict[str, Any]] | None = None,
                 plant_params: dict[str, Any] | None = None,
                 lookahead: float = LOOKAHEAD, sight: float | None = SIGHT,
-                voxel: float = VOXEL, time_limit: float = TIME_LIMIT, stuck_time: float = 10.0,
+                voxel: float = VOXEL, recovery: bool = True, brake: float | None = BRAKE,
+                time_limit: float = TIME_LIMIT,
+                stuck_time: float = 10.0,
                 record: bool = False) -> Any:
     """Run one BARN episode and return the :class:`~mobo.simulate.Episode`.
 
@@ -457,6 +485,9 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
         lookahead: guide look-ahead [m].
         sight: waypoint line-of-sight clearance [m] (``None``: plain look-ahead point).
         voxel: scan decimation cell [m].
+        recovery: steer with the bare radius while inside the safety margin
+            (:class:`BarnController`).
+        brake: braking deceleration of the admissibility test [m/s^2] (:data:`BRAKE`).
         time_limit: [s].
         stuck_time: the loop's stuck test window [s] (0 disables it; a stuck run counts as
             a timeout in the protocol).
@@ -473,19 +504,24 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
     scn = barn_scenario(world, d, pp, time_limit=time_limit)
     opts = {**CONTROLLER, **(controller_options or {})}
     opts["method_options"] = {**METHOD_OPTIONS.get(method, {}), **opts.get("method_options", {})}
-    ctrl = Controller(jackal_spec(pp), method, solver,
+    spec = jackal_spec(pp, brake)
+    ctrl = Controller(spec, method, solver,
                       behaviours=behaviours(behaviour_options), **opts)
+    rec_ctrl = None
+    if recovery and float(opts.get("safety_margin", 0.0)) > 0:
+        rec_ctrl = Controller(spec, method, solver,
+                              behaviours=behaviours(behaviour_options),
+                              **{**opts, "safety_margin": 0.0})
     loc = Localiser()
     g = world_guide(world, d, pp["radius"]) if guide == "astar" else None
-    wrapped = BarnController(ctrl, g, loc if g is not None else None, lookahead, voxel, sight)
-    # readings inside the controller's inflated disc (the robot is within its safety margin)
-    # are moved out to it, so arcs leaving the obstacle stay admissible
-    inside = float(opts.get("safety_margin", 0.0)) + INSIDE_EPS
+    wrapped = BarnController(ctrl, g, loc if g is not None else None, lookahead, voxel, sight,
+                             rec_ctrl)
     ep = simulate(scn, method=method, seed=seed, solver=solver, controller=wrapped,
                   plant_params={"localiser": loc}, record=record, stop_on_contact=True,
-                  stuck_time=stuck_time, time_limit=time_limit, inside_margin=inside)
+                  stuck_time=stuck_time, time_limit=time_limit, inside_margin=INSIDE_MARGIN)
     ep.options["barn"] = {"world": int(world), "guide": guide, "lookahead": lookahead,
                           "sight": sight, "voxel": voxel, "controller": dict(opts),
+                          "recoveries": wrapped.recoveries, "brake": brake,
                           "behaviours": [str(b.key()) for b in ctrl.behaviours]}
     return ep
 
@@ -586,6 +622,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed0", type=int, default=0, help="first seed (default: 0)")
     parser.add_argument("--solver", default="grid",
                         help="controller back end (default: %(default)s)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help=f"episode time limit [s] (default: the protocol's {TIME_LIMIT:g})")
     parser.add_argument("--json", metavar="OUT", default=None,
                         help="write the per-episode records to OUT as a JSON list")
     parser.add_argument("--stream", metavar="FILE", default=None,
@@ -616,7 +654,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("runs", f"must be >= 1, got {args.runs}")
     seeds = range(args.seed0, args.seed0 + args.runs)
     tasks = sweep.make_tasks([f"barn:{w}" for w in worlds], methods, seeds, solver=args.solver,
-                             guides=guides, data=path, trajectory=args.trajectory)
+                             guides=guides, time_limit=args.time_limit, data=path,
+                             trajectory=args.trajectory)
     client = None
     if args.scheduler:
         sfile = args.scheduler if Path(args.scheduler).is_file() else None
