@@ -84,6 +84,16 @@ PLANT_CONTROLLER_DEFAULTS: dict[str, dict[str, Any]] = {
     "snake": {"window_center": "command"},
 }
 
+#: Method options used unless the caller passes ``method_options``. The hierarchical method
+#: keeps every earlier stage within ``tolerance`` of its optimum; the library's 0.05 was set
+#: for the library heading shape (T_h = 1 s, beta = 45 deg). With the closed loop's flatter
+#: heading (T_h / beta is 4-8 times smaller) 0.05 swallows every heading difference inside
+#: the dynamic window and the robot keeps its turn rate (it circles); 0.01 restores about the
+#: same angular resolution.
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {
+    "hierarchical": {"tolerance": 0.01},
+}
+
 #: Plant parameters used unless the scenario or the caller sets them. The snake is seen
 #: through its head (the paper's Fig. 6 is the head's avoidance): the controller's disc sits
 #: where the sensor is, and the body follows the head's path. Its disc is 0.18 m (plant
@@ -388,6 +398,8 @@ def simulate(
     opts = {**PLANT_CONTROLLER_DEFAULTS.get(scn.plant, {}), **(controller_options or {})}
     if "behaviours" not in opts:
         opts["behaviours"] = default_behaviours(scn.plant)
+    if "method_options" not in opts and method in METHOD_OPTIONS:
+        opts["method_options"] = dict(METHOD_OPTIONS[method])
     # no wall-clock budget in simulation: the same seed must give the same episode
     opts.setdefault("budget", None)
     ctrl = controller if controller is not None else Controller(spec, method, solver, **opts)

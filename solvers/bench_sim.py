@@ -10,8 +10,9 @@ Runs each plant x solver x scenario episode in this process (one core; BLAS/Open
 pinned to 1) with ``record=False`` and prints a markdown table: simulated seconds per wall
 second (real-time factor) of the whole loop, the share of wall time spent in sensing (plant
 state reads and the sensor), the controller, the physics (plant substeps, moving obstacles,
-``space.step``) and the recording (clearance query, end tests), and the real-time factor the
-loop would reach without the controller. Targets (issue 3): snake >= 20x, cylinder >= 100x.
+``space.step``), the recording (clearance query, end tests) and the set-up (world, plant,
+controller construction), and the real-time factor the loop would reach without the
+controller. Targets (issue 3): snake >= 20x, cylinder >= 100x.
 """
 
 from __future__ import annotations
@@ -61,8 +62,8 @@ def main() -> None:
           f"{platform.python_version()}, pymunk {pymunk.version}; one process, "
           f"method {args.method}, seed 0, up to {args.time_limit:g} s per episode\n")
     print("| plant | solver | scenario | simulated s | RTF | sensing | controller | physics "
-          "| record | RTF without controller | decision ms median / p99 | target |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          "| record | set-up | RTF without controller | decision ms median / p99 | target |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for plant in args.plants.split(","):
         for solver in args.solvers.split(","):
             for scn in args.scenarios.split(","):
@@ -71,13 +72,15 @@ def main() -> None:
                 total = tm["total"]
                 share = {k: 100.0 * tm[k] / total for k in ("sensor", "controller", "physics",
                                                              "record")}
+                share["setup"] = 100.0 - sum(share.values())
                 rtf = sim / total
                 rtf_nc = sim / max(total - tm["controller"], 1e-9)
                 tgt = TARGETS.get(plant)
                 ok = "" if tgt is None else ("met" if rtf >= tgt else f"missed ({tgt:g}x)")
                 print(f"| {plant} | {solver} | {scn} | {sim:.1f} | {rtf:.0f}x | "
                       f"{share['sensor']:.0f} % | {share['controller']:.0f} % | "
-                      f"{share['physics']:.0f} % | {share['record']:.0f} % | {rtf_nc:.0f}x | "
+                      f"{share['physics']:.0f} % | {share['record']:.0f} % | {share['setup']:.0f} % | "
+                      f"{rtf_nc:.0f}x | "
                       f"{r['dec_med']:.2f} / {r['dec_p99']:.2f} | {ok} |", flush=True)
 
 
