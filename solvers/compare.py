@@ -13,7 +13,8 @@ to the recorded one) and the script records:
 - ``step()`` wall time (``Command.solve_time``), its process CPU time (robust to
   other load on the machine) and the back end's own wall time, best of
   ``--repeat`` runs per cycle;
-- solve success: the back end returned a command (no ``"fallback"`` status);
+- solve success: the back end answered in time with a usable command (neither
+  ``"fallback"`` nor ``"late"``; the controller's default budget is half the period);
 - the gap ``method.gap(scores_cmd, scores_ref)`` between the command's exact
   scores and the optimum of a dense exact grid (61 x 91 over the dynamic window
   plus the previous command, ``mobo.backends.base.exact_select``), and the share
@@ -173,7 +174,7 @@ def run_pair(method: str, backend: str, cycles: list[Cycle], refs: list[np.ndarr
         row.statuses[cmd.status] = row.statuses.get(cmd.status, 0) + 1
         if "backend_time" in cmd.diagnostics:
             row.backend_times.append(float(cmd.diagnostics["backend_time"]))
-            if cmd.status == "fallback":
+            if cmd.status in ("fallback", "late"):  # no usable back-end answer in time
                 row.failures += 1
             else:
                 row.solved += 1
