@@ -103,6 +103,9 @@ _V_TARGETS = ("zero", "hold", "max")
 _W_TARGETS = ("min", "hold", "zero", "max")
 
 
+_FIELDS = ("v", "omega", "scores", "ok", "free", "poses", "distance", "nlp")
+
+
 @dataclass
 class PlanScores:
     """Exact scores of a batch of K plans.
@@ -115,6 +118,7 @@ class PlanScores:
         free: free path length along the predicted path (K,) [m], capped at L.
         poses: predicted poses (K, N + 1, 3) (x [m], y [m], theta [rad]) in the robot frame.
         distance: stage arc distances D_k (K, N + 1) [m].
+        nlp: the plan came from the NLP (K,).
 
     """
 
@@ -125,6 +129,7 @@ class PlanScores:
     free: np.ndarray
     poses: np.ndarray
     distance: np.ndarray
+    nlp: np.ndarray
 
     def __len__(self) -> int:
         return int(self.v.shape[0])
@@ -132,8 +137,11 @@ class PlanScores:
     def concat(self, other: PlanScores) -> PlanScores:
         """The two batches as one (self first)."""
         return PlanScores(*(np.concatenate([getattr(self, f), getattr(other, f)])
-                            for f in ("v", "omega", "scores", "ok", "free", "poses",
-                                      "distance")))
+                            for f in _FIELDS))
+
+    def take(self, idx: np.ndarray) -> PlanScores:
+        """The plans at ``idx``, in that order."""
+        return PlanScores(*(getattr(self, f)[idx] for f in _FIELDS))
 
 
 def rollout(v: np.ndarray, omega: np.ndarray, period: float) -> np.ndarray:
@@ -288,7 +296,7 @@ def score_plans(behaviours: list[Any], s: Situation, v: np.ndarray,
         else:
             cols.append(b.evaluate(Candidates(v[:, 0], omega[:, 0], s)))
     scores = np.stack(cols, axis=1) if cols else np.zeros((K, 0))
-    return PlanScores(v, omega, scores, ok, free, poses, dist)
+    return PlanScores(v, omega, scores, ok, free, poses, dist, np.zeros(K, bool))
 
 
 def project_plans(spec: Any, window: Any, v: np.ndarray,
@@ -558,6 +566,27 @@ class HorizonPlanner:
             return s
         return dataclasses.replace(s, v_prev=float(last[0][1]), omega_prev=float(last[1][1]))
 
+    def schedule(self, s: Situation) -> np.ndarray:
+        """The previous plan shifted by one period (N, 2), or the previous command held."""
+        last = self._previous_plan(s)
+        if last is None:
+            return np.tile([s.v_prev, s.omega_prev], (self.N, 1))
+        return np.column_stack([np.append(last[0][1:], last[0][-1]),
+                                np.append(last[1][1:], last[1][-1])])
+
+    def _ordered(self, s: Situation, pool: PlanScores) -> PlanScores:
+        """The pool sorted (stably) by distance to the previous schedule.
+
+        ``method.select`` breaks its last ties by index, so among plans equal in the
+        method's rule and in the first command, the plan nearest the previous plan over
+        the whole horizon wins, rather than whichever shooting shape comes first.
+        """
+        r = self.schedule(s)
+        spec = s.spec
+        key = (((pool.v - r[:, 0]) / spec.v_max) ** 2
+               + ((pool.omega - r[:, 1]) / spec.omega_max) ** 2).sum(axis=1)
+        return pool.take(np.argsort(np.round(key, 12), kind="stable"))
+
     def select(self, s: Situation, pool: PlanScores) -> int:
         """The method's choice among exactly scored plans (-1: none admissible).
 
@@ -590,17 +619,16 @@ class HorizonPlanner:
         behaviours = ctrl.method.behaviours
         V, W = self.candidates(s, window, warm)
         ref = self.reference(s)
-        pool = score_plans(behaviours, s, V, W)
+        pool = self._ordered(s, score_plans(behaviours, s, V, W))
         j = self.select(ref, pool)
         diag.update(horizon=self.N, horizon_plans=len(pool))
         if j < 0:
             diag["horizon_status"] = "no admissible plan"
             self._last = None
             return None
-        n_exact = len(pool)
         if ctrl.solver_name != "grid":
             pool, j = self._refine(s, ref, window, pool, j, deadline, diag)
-        diag.update(horizon_nlp_accepted=bool(j >= n_exact),
+        diag.update(horizon_nlp_accepted=bool(pool.nlp[j]),
                     horizon_plan=[[float(a), float(b)] for a, b in zip(pool.v[j], pool.omega[j],
                                                                       strict=True)],
                     horizon_scores=[float(x) for x in pool.scores[j]],
@@ -633,8 +661,7 @@ class HorizonPlanner:
                         + np.abs(pool.omega[rest, 0] - pool.omega[starts[-1], 0]) > 1e-9]
             if keep.size == 0:
                 break
-            sub = PlanScores(*(getattr(pool, f)[keep] for f in
-                               ("v", "omega", "scores", "ok", "free", "poses", "distance")))
+            sub = pool.take(keep)
             starts.append(int(keep[self.select(ref, sub)]))
             rest = keep
         nv, nw = ctrl.warm_grid
@@ -721,9 +748,10 @@ class HorizonPlanner:
             return pool, j
         X = np.stack(results)
         nv_, nw_ = project_plans(ctrl.robot, window, X[:, :N], X[:, N:])
-        pool = pool.concat(score_plans(method.behaviours, s, nv_, nw_))
-        j2 = self.select(ref, pool)
-        return pool, (j if j2 < 0 else j2)
+        new = score_plans(method.behaviours, s, nv_, nw_)
+        new.nlp[:] = True
+        pool = self._ordered(s, pool.concat(new))
+        return pool, self.select(ref, pool)  # >= 0: the pool holds admissible plans
 
     def _parameters(self, s: Situation, *, behaviours: list[Any], P: int, slots: np.ndarray,
                     goal: np.ndarray, warm: PlanScores, index: int) -> np.ndarray:

@@ -4,8 +4,10 @@ Runs ``mobo.simulate(name, method="iwgp", plant="cylinder", seed=s, solver="ipop
 controller_options={"horizon": N})`` for every N, scenario and seed in a process pool, and
 prints one markdown table per N and scenario: success rate, episodes with contacts and
 contact events, mean time to goal over the successes, outcomes, the median and p99
-decision time (wall time of ``Controller.step``), the CPU time per step and the share of
-steps the planner answered. Per-episode records go to a CSV. Usage::
+decision time (wall time of ``Controller.step``; inflated when other jobs share the cores),
+the median and p99 CPU time of ``Controller.step`` (``time.process_time``; the worker
+processes use a ``Controller`` subclass that only records it) and the share of steps with
+status ``ok`` (for N > 1: answered by the planner). Per-episode records go to a CSV. Usage::
 
     python docs/experiments/horizon_study.py [--horizons 1,3,5] [--seeds 0,1,2]
         [--scenarios u_trap,corridor,dynamic] [--jobs 2] [--out horizon_study.csv]
@@ -24,23 +26,41 @@ from pathlib import Path
 
 import numpy as np
 
-from mobo import simulate
+from mobo import Controller, simulate
 from mobo.metrics import episode_record
+
+
+class TimedController(Controller):
+    """A Controller that records the CPU time of every step [s]."""
+
+    cpu: list[float] = []
+
+    def step(self, obs):
+        c0 = time.process_time()
+        cmd = super().step(obs)
+        TimedController.cpu.append(time.process_time() - c0)
+        return cmd
 
 
 def one(job: tuple[str, int, int]) -> dict:
     name, N, seed = job
+    # this worker process only: the closed loop builds the timing subclass
+    sys.modules["mobo.simulate"].Controller = TimedController
+    TimedController.cpu = []
     c0, w0 = time.process_time(), time.perf_counter()
     ep = simulate(name, method="iwgp", plant="cylinder", seed=seed, solver="ipopt",
                   controller_options={"horizon": N}, record=False)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    step_cpu = 1000.0 * np.asarray(TimedController.cpu)
     r = episode_record(ep)
     st = Counter(ep.status)
     dt = np.asarray(ep.decision_time)
     r.update(horizon=N, episode_cpu_s=cpu, episode_wall_s=wall,
              cpu_ms_per_step=1000.0 * cpu / max(ep.steps, 1),
              status=" ".join(f"{k}:{v}" for k, v in sorted(st.items())),
-             decision_ms_mean=1000.0 * float(dt.mean()) if dt.size else None)
+             decision_ms_mean=1000.0 * float(dt.mean()) if dt.size else None,
+             decision_cpu_ms_median=float(np.median(step_cpu)),
+             decision_cpu_ms_p99=float(np.percentile(step_cpu, 99)))
     return r
 
 
@@ -76,11 +96,13 @@ def main() -> None:
         w = csv.DictWriter(f, keys)
         w.writeheader()
         w.writerows(res)
-    print(f"{len(res)} episodes in {wall:.0f} s wall ({a.jobs} workers); records: {out}\n")
+    load = os.getloadavg()[0]
+    print(f"{len(res)} episodes in {wall:.0f} s wall ({a.jobs} workers, load average at the end "
+          f"{load:.1f}); records: {out}\n")
     print("| scenario | N | success | with contact | contact events | time to goal [s] "
-          "| outcomes | decision median [ms] | decision p99 [ms] | CPU per step [ms] "
-          "| planner steps |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "| outcomes | decision wall median / p99 [ms] | decision CPU median / p99 [ms] "
+          "| ok steps |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for n in names:
         for h in hs:
             rs = sorted((r for r in res if r["scenario"] == n and r["horizon"] == h),
@@ -92,14 +114,14 @@ def main() -> None:
             outc = ", ".join(f"{r['seed']}:{r['outcome']}" for r in rs)
             med = np.median([r["decision_ms_median"] for r in rs])
             p99 = np.median([r["decision_ms_p99"] for r in rs])
-            cpu = np.median([r["cpu_ms_per_step"] for r in rs])
+            cmed = np.median([r["decision_cpu_ms_median"] for r in rs])
+            c99 = np.median([r["decision_cpu_ms_p99"] for r in rs])
             ok = sum(int(dict(x.split(":") for x in r["status"].split()).get("ok", 0))
                      for r in rs)
             steps = sum(r["steps"] for r in rs)
-            planner = f"{100.0 * ok / steps:.0f} %" if h > 1 else "-"
             print(f"| {n} | {h} | {succ}/{len(rs)} | {coll}/{len(rs)} | {events} | "
-                  f"{np.mean(tg) if tg else float('nan'):.1f} | {outc} | {med:.1f} | {p99:.1f} | "
-                  f"{cpu:.1f} | {planner} |")
+                  f"{np.mean(tg) if tg else float('nan'):.1f} | {outc} | {med:.1f} / {p99:.1f} | "
+                  f"{cmed:.1f} / {c99:.1f} | {100.0 * ok / steps:.0f} % |")
 
 
 if __name__ == "__main__":
