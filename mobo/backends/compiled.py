@@ -97,7 +97,8 @@ def compile_library(source: str, name: str, compiler: str | None, flags: tuple[s
         raise SolverError(f"compiled back end: C compiler {cc!r} not found (set $CC or the "
                           f"'compiler' option, or use compile=False)")
     cmd = [cc, *flags, "-fPIC", "-shared"]
-    digest = hashlib.sha256((source + "\0" + " ".join(cmd) + "\0" + ca.__version__).encode())
+    key = "\0".join([source, " ".join(cmd), ca.CasadiMeta.version()])
+    digest = hashlib.sha256(key.encode())
     lib = directory / f"{name}-{digest.hexdigest()[:20]}.so"
     if lib.exists():
         return lib, False
@@ -143,16 +144,18 @@ def fused_step(qd: ca.Function, post: ca.Function, nx: int, ng: int, n_b: int, n
     Js = J * ca.repmat(sc.T, ng, 1)
     rl = [int(i) for i in np.flatnonzero(np.isfinite(lbg))]
     rh = [int(i) for i in np.flatnonzero(np.isfinite(ubg))]
-    rows, lba, uba = [], [], []
+    rows: list[Any] = []
+    lo: list[Any] = []
+    hi: list[Any] = []
     if rl:  # J dx + s >= lbg - g0
         rows.append(ca.horzcat(Js[rl, :], ca.MX.ones(len(rl), 1)))
-        lba.append(ca.DM(lbg[rl]) - g0[rl])
-        uba.append(ca.MX(ca.DM.inf(len(rl), 1)))
+        lo.append(ca.DM(lbg[rl]) - g0[rl])
+        hi.append(ca.MX(ca.DM.inf(len(rl), 1)))
     if rh:  # J dx - s <= ubg - g0
         rows.append(ca.horzcat(Js[rh, :], -ca.MX.ones(len(rh), 1)))
-        lba.append(ca.MX(-ca.DM.inf(len(rh), 1)))
-        uba.append(ca.DM(ubg[rh]) - g0[rh])
-    A, lba, uba = ca.vertcat(*rows), ca.vertcat(*lba), ca.vertcat(*uba)
+        lo.append(ca.MX(-ca.DM.inf(len(rh), 1)))
+        hi.append(ca.DM(ubg[rh]) - g0[rh])
+    A, lba, uba = ca.vertcat(*rows), ca.vertcat(*lo), ca.vertcat(*hi)
     solver = ca.conic(f"{name}_qp", conic, {"h": Hq.sparsity(), "a": A.sparsity()},
                       {"error_on_fail": False, **conic_options})
     sol = solver(h=Hq, g=q, a=A, lba=lba, uba=uba,

@@ -128,9 +128,10 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
         pieces.append(s)
     p_shared = ca.vertcat(*pieces)
     pts = params["points"]
-    g_points = []
+    g_points: list[Any] = []
     if P:
-        g_points = [surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L) / L - z]
+        d: Any = surrogate_point_distance(v, w, pts[:P], pts[P:], spec.radius, L)
+        g_points = [d / L - z]
     adm = 2.0 * spec.a_brake * L * z - v * v
     sym = SymbolicCandidate(v, w, z, params, spec, L)
     b = [beh.expression(sym) for beh in config.behaviours]
@@ -157,9 +158,9 @@ def point_function(config: BackendConfig, hessian: bool) -> ca.Function:
     """
     v, w, x, y = (ca.SX.sym(n) for n in ("v", "omega", "x", "y"))
     u = ca.vertcat(v, w)
-    d = surrogate_point_distance(v, w, x, y, config.spec.radius, config.sensing_range) \
-        / config.sensing_range
-    outs = [d, ca.gradient(d, u)]
+    dist: Any = surrogate_point_distance(v, w, x, y, config.spec.radius, config.sensing_range)
+    d = dist / config.sensing_range
+    outs: list[Any] = [d, ca.gradient(d, u)]
     if hessian:
         outs.append(ca.reshape(ca.densify(ca.hessian(d, u)[0]), 4, 1))
     return ca.Function("mobo_point", [v, w, x, y], outs)
@@ -230,10 +231,11 @@ class Buffered:
         self.args = [np.zeros(fun.nnz_in(i)) for i in range(fun.n_in())]
         self.res = [np.zeros(fun.nnz_out(j)) for j in range(fun.n_out())]
         self._buf, self._trigger = fun.buffer()
+        # the typemap takes the size from the memoryview (the stubs say otherwise)
         for i, a in enumerate(self.args):
-            self._buf.set_arg(i, memoryview(a))
+            self._buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
         for j, r in enumerate(self.res):
-            self._buf.set_res(j, memoryview(r))
+            self._buf.set_res(j, memoryview(r))  # type: ignore[call-arg, arg-type]
 
     def __call__(self) -> None:
         """Evaluate with the current ``args`` into ``res``."""
