@@ -425,7 +425,7 @@ class BarnController:
 # ----------------------------------------------------------------------------- an episode
 #: Controller settings of the BARN runs (tuned on the train split, docs/barn.md).
 CONTROLLER: dict[str, Any] = {
-    "sensing_range": 1.5, "safety_margin": 0.02, "budget": None,
+    "sensing_range": 1.5, "safety_margin": 0.03, "budget": None,
 }
 #: Per-method options of the BARN runs (``method_options`` of the controller).
 METHOD_OPTIONS: dict[str, dict[str, Any]] = {}

@@ -169,6 +169,7 @@ class CostToGo:
         step = np.where(self.clearance < 0, step * float(inflated_factor), step)
         step = np.where(dist <= 0, np.inf, step)  # inside an obstacle: blocked
         self._step = step
+        self._descent: dict[tuple[int, int, float], list[tuple[float, float]]] = {}
         gi, gj = self.grid.cell(*self.goal)
         if not math.isfinite(step[gi, gj]):
             raise ConfigError("goal", f"{self.goal} lies inside an obstacle")
@@ -212,15 +213,23 @@ class CostToGo:
 
         From the cell containing the point (or, if it has no finite cost, the cheapest
         reachable cell within 0.5 m), move to the neighbour with the lowest cost-to-go
-        until ``length`` metres were covered or the goal cell is reached.
+        until ``length`` metres were covered or the goal cell is reached. Paths are cached
+        per cell.
 
         Returns:
             The visited cell centres, starting with the first cell [m].
 
         """
+        i, j = self.grid.cell(x, y)
+        key = (i, j, float(length))
+        hit = self._descent.get(key)
+        if hit is None:
+            hit = self._descent[key] = self._descend(i, j, float(length))
+        return list(hit)
+
+    def _descend(self, i: int, j: int, length: float) -> list[tuple[float, float]]:
         nx, ny = self.grid.shape
         cost = self.cost
-        i, j = self.grid.cell(x, y)
         if not math.isfinite(cost[i, j]):
             k = int(math.ceil(0.5 / self.grid.resolution))
             a0, a1, b0, b1 = max(i - k, 0), min(i + k + 1, nx), max(j - k, 0), min(j + k + 1, ny)
