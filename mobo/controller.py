@@ -174,6 +174,41 @@ class FaultModel:
 STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "faulted", "failed")
 
 
+class _Pool:
+    """Exactly scored candidate commands of one cycle, for the safeguard and the polish."""
+
+    def __init__(self, method: Any, situation: Any, cands: Any, scores: np.ndarray,
+                 ok: np.ndarray) -> None:
+        self.method, self.situation = method, situation
+        self.v, self.w = cands.v, cands.omega
+        self.scores, self.ok, self.dist = scores, ok, cands.distance
+
+    def add(self, v: Any, w: Any) -> np.ndarray:
+        """Score more candidates exactly; returns their pool indices."""
+        from mobo.backends.base import score
+        from mobo.situation import Candidates
+        from mobo.window import admissible
+
+        c = Candidates(v, w, self.situation)
+        n0 = self.v.size
+        self.v, self.w = np.concatenate([self.v, c.v]), np.concatenate([self.w, c.omega])
+        self.scores = np.concatenate([self.scores, score(self.method.behaviours, c)])
+        self.ok = np.concatenate([self.ok, admissible(c)])
+        self.dist = np.concatenate([self.dist, c.distance])
+        return np.arange(n0, self.v.size)
+
+    def select(self) -> int:
+        """The method's choice over the whole pool (-1 if nothing is admissible)."""
+        from mobo.situation import Candidates
+
+        return self.method.select(self.scores, self.ok, Candidates(self.v, self.w,
+                                                                   self.situation))
+
+    def row(self, j: int) -> tuple[np.ndarray, float]:
+        """(scores, free distance) of pool entry ``j``."""
+        return self.scores[j], float(self.dist[j])
+
+
 class Controller:
     """Multi-objective behaviour-fusion controller: one :meth:`step` per control period.
 
@@ -400,8 +435,9 @@ class Controller:
         if i0 < 0:
             v, w = self._blocked(s, window)
             return self._finish(s, v, w, "blocked", t0, diag)
+        pool = _Pool(self.method, s, cands, scores, ok)
         if self.method.keeps_previous(scores[-1], bool(ok[-1])):
-            return self._finish(s, pv, pw, "satisficed", t0, diag)
+            return self._finish(s, pv, pw, "satisficed", t0, diag, pool.row(len(vg) - 1))
         warm = (float(vg[i0]), float(wg[i0]))
         deadline = None if self.budget is None else t0 + self.budget
         if self.horizon > 1:
@@ -421,32 +457,73 @@ class Controller:
                     backend_time=res.time, converged=bool(res.info.get("converged", res.found)))
         if late:
             # the back end did not answer in time: the best exact candidate found so far
-            return self._finish(s, warm[0], warm[1], "late", t0, diag)
-        cand = None
-        if res.found and math.isfinite(res.v) and math.isfinite(res.omega):
-            cand = window.clip(res.v, res.omega)
-        if cand is not None and self.solver_name != "grid":
-            # exact safeguard: keep the better of the NLP command and the best coarse candidate
-            j, _, _, _ = exact_select(self.method, s, np.array([cand[0], warm[0]]),
-                                      np.array([cand[1], warm[1]]))
-            diag["nlp_accepted"] = j == 0
-            if j < 0:
-                cand = None
-            elif j == 1:
-                cand = warm
-        if cand is not None and self.solver_name != "grid" and self.polish:
-            cand = self._polish(s, window, cand, diag, (cands, scores, ok), deadline)
-        status = "ok"
-        if cand is None:
-            # fallback chain: NLP -> dense grid (if time allows) -> best coarse candidate
-            status, cand = "fallback", warm
+            return self._finish(s, warm[0], warm[1], "late", t0, diag, pool.row(i0))
+        if not (res.found and math.isfinite(res.v) and math.isfinite(res.omega)):
+            # fallback chain: back end -> dense grid (if time allows) -> best coarse candidate
             if self._fallback is not self.backend and (deadline is None or time.perf_counter()
                                                          < deadline - self._grid_time):
                 fb = self._fallback.solve(Problem(s, window, warm))
                 self._grid_time = max(0.5 * self._grid_time, fb.time)
                 if fb.found:
-                    cand = (fb.v, fb.omega)
-        return self._finish(s, cand[0], cand[1], status, t0, diag)
+                    return self._finish(s, fb.v, fb.omega, "fallback", t0, diag)
+            return self._finish(s, warm[0], warm[1], "fallback", t0, diag, pool.row(i0))
+        cand = window.clip(res.v, res.omega)
+        if self.solver_name == "grid":
+            return self._finish(s, cand[0], cand[1], "ok", t0, diag)
+        # exact safeguard: the method's choice among the back end's command and the coarse
+        # grid (so never worse than the best coarse candidate), then the exact polish
+        j_nlp = pool.add([cand[0]], [cand[1]])[0]
+        j = pool.select()
+        diag["nlp_accepted"] = j == j_nlp
+        if self.polish:
+            j = self._polish(pool, window, j, diag, deadline)
+        return self._finish(s, float(pool.v[j]), float(pool.w[j]), "ok", t0, diag, pool.row(j))
+
+    def _polish(self, pool: _Pool, window: Any, j: int, diag: dict[str, Any],
+                deadline: float | None = None) -> int:
+        """Exact compass search around the chosen command (docs/formulation.md, section 6).
+
+        The smooth surrogate keeps the NLP a little away from the discontinuities
+        of the exact clearance (grazing an obstacle point); optima often sit just
+        there. Starting at the current choice, score exactly a star of steps
+        h 2^-k (k = 0 .. POLISH_LEVELS - 1, h half a warm-grid cell) along the axes,
+        the diagonals and the constant-curvature ray, and select over everything
+        scored so far (the pool starts with the coarse grid and the back end's
+        command: consistent even for the hierarchical stage tolerance, which is not
+        transitive pairwise); repeat up to POLISH_ROUNDS times. Never worse than the
+        starting choice.
+
+        Returns:
+            The pool index of the polished command.
+        """
+        import time
+
+        hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
+        hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
+        scales = 0.5 ** np.arange(POLISH_LEVELS)
+        moves = 0
+        for _ in range(POLISH_ROUNDS):
+            if deadline is not None and time.perf_counter() > deadline - self._round_time:
+                diag["polish_cut"] = True
+                break
+            r0 = time.perf_counter()
+            v0, w0 = float(pool.v[j]), float(pool.w[j])
+            # axes, diagonals and the constant-curvature ray (same arc, other speed: the
+            # clearance is unchanged along it, so ridges of the exact objective follow it)
+            ray = w0 / max(v0, 1e-3) * hv / max(hw, 1e-12)
+            dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [1.0, 1.0],
+                             [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, ray], [-1.0, -ray]])
+            star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
+            pool.add(np.clip(v0 + star[:, 0], window.v_lo, window.v_hi),
+                     np.clip(w0 + star[:, 1], window.w_lo, window.w_hi))
+            k = pool.select()
+            self._round_time = max(0.5 * self._round_time, time.perf_counter() - r0)
+            if k < 0 or (pool.v[k] == v0 and pool.w[k] == w0):
+                break
+            j = k
+            moves += 1
+        diag["polish_moves"] = moves
+        return j
 
     def _engine(self, alive: tuple[int, ...]) -> tuple[Any, Any, Any, Any]:
         """(behaviours, method, back end, fallback) for a subset of surviving behaviours.
@@ -508,7 +585,7 @@ class Controller:
             except Exception as e:  # noqa: BLE001 - a back end must never break step()
                 return BackendResult(False, status=f"error: {type(e).__name__}: {e}")
 
-        if deadline is None:
+        if deadline is None or getattr(self.backend, "bounded", False):
             return call(), False
         if self._pending is not None and not self._pending.done():
             return BackendResult(False, status="busy with a late solve"), True
@@ -523,64 +600,9 @@ class Controller:
         except TimeoutError:
             return BackendResult(False, status="late"), True
 
-    def _polish(self, s: Any, window: Any, cand: tuple[float, float], diag: dict[str, Any],
-                coarse: tuple[Any, np.ndarray, np.ndarray],
-                deadline: float | None = None) -> tuple[float, float]:
-        """Exact compass search around the NLP command (docs/formulation.md, section 6).
-
-        The smooth surrogate keeps the NLP a little away from the discontinuities
-        of the exact clearance (grazing an obstacle point); optima often sit just
-        there. Starting at the NLP command, try +-h in v and in omega with the
-        exact behaviours, move to any better admissible candidate, halve h; stop
-        at h below 1e-4 of the window. Never worse than the NLP command.
-        """
-        import time
-
-        hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
-        hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
-        scales = 0.5 ** np.arange(POLISH_LEVELS)
-        v0, w0 = cand
-        # axes, diagonals and the constant-curvature ray (same arc, other speed: the
-        # clearance is unchanged along it, so ridges of the exact objective often follow it)
-        ray = w0 / max(v0, 1e-3) * hv / max(hw, 1e-12)
-        dirs = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [1.0, 1.0],
-                         [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, ray], [-1.0, -ray]])
-        star = (scales[:, None, None] * dirs[None]).reshape(-1, 2) * np.array([hv, hw])
-        from mobo.backends.base import score
-        from mobo.situation import Candidates
-        from mobo.window import admissible
-
-        # the pool starts with the NLP command and the coarse grid (already scored)
-        c0 = Candidates([v0], [w0], s)
-        pool_v = np.concatenate([[v0], coarse[0].v])
-        pool_w = np.concatenate([[w0], coarse[0].omega])
-        pool_s = np.concatenate([score(self.behaviours, c0), coarse[1]])
-        pool_ok = np.concatenate([admissible(c0), coarse[2]])
-        moves = 0
-        for _ in range(POLISH_ROUNDS):
-            if deadline is not None and time.perf_counter() > deadline - self._round_time:
-                diag["polish_cut"] = True
-                break
-            r0 = time.perf_counter()
-            vs = np.clip(v0 + star[:, 0], window.v_lo, window.v_hi)
-            ws = np.clip(w0 + star[:, 1], window.w_lo, window.w_hi)
-            c = Candidates(vs, ws, s)
-            pool_v, pool_w = np.concatenate([pool_v, vs]), np.concatenate([pool_w, ws])
-            pool_s = np.concatenate([pool_s, score(self.behaviours, c)])
-            pool_ok = np.concatenate([pool_ok, admissible(c)])
-            # select over everything scored so far: consistent even for selection rules
-            # that are not transitive pairwise (the hierarchical stage tolerance)
-            j = self.method.select(pool_s, pool_ok, Candidates(pool_v, pool_w, s))
-            if j < 0 or (pool_v[j] == v0 and pool_w[j] == w0):
-                break
-            v0, w0 = float(pool_v[j]), float(pool_w[j])
-            moves += 1
-            self._round_time = max(0.5 * self._round_time, time.perf_counter() - r0)
-        diag["polish_moves"] = moves
-        return v0, w0
-
     def _finish(self, s: Any, v: float, w: float, status: str, t0: float,
-                diag: dict[str, Any]) -> Command:
+                diag: dict[str, Any],
+                known: tuple[np.ndarray, float] | None = None) -> Command:
         import time
 
         from mobo.backends.base import score
@@ -589,10 +611,14 @@ class Controller:
         spec = self.robot
         if not (math.isfinite(v) and math.isfinite(w)):
             v, w, status = 0.0, 0.0, "failed"
-        v = float(min(max(v, 0.0), spec.v_max))
-        w = float(min(max(w, -spec.omega_max), spec.omega_max))
-        c = Candidates([v], [w], s)
-        sc_all = score(self.all_behaviours, c)[0]
+        vc = float(min(max(v, 0.0), spec.v_max))
+        wc = float(min(max(w, -spec.omega_max), spec.omega_max))
+        if known is not None and (vc, wc) == (v, w) and self.behaviours is self.all_behaviours:
+            sc_all, free = known  # already scored exactly (the pool's row)
+        else:
+            c = Candidates([vc], [wc], s)
+            sc_all, free = score(self.all_behaviours, c)[0], float(c.distance[0])
+        v, w = vc, wc
         active = [b.name for b in self.behaviours]
         names = [b.name for b in self.all_behaviours]
         sc = np.array([sc_all[names.index(n)] for n in active])
@@ -604,7 +630,7 @@ class Controller:
         if status == "faulted":
             wmap = {}
         self._prev = (v, w)
-        diag["free_distance"] = float(c.distance[0])
+        diag["free_distance"] = float(free)
         if self.faults is not None:
             diag.setdefault("alive", [names.index(n) for n in active])
             diag.setdefault("output_ok", True)

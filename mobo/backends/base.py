@@ -102,6 +102,9 @@ class Backend(ABC):
     """A solver back end."""
 
     name = "backend"
+    #: True when a solve takes bounded, short time (a fixed amount of work): the controller
+    #: then calls it inline instead of through the deadline thread (saves ~50 us a step).
+    bounded = False
 
     def __init__(self, config: BackendConfig) -> None:
         self.config = config

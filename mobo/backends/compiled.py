@@ -301,6 +301,7 @@ class CompiledBackend(Backend):
     """
 
     name = "compiled"
+    bounded = True  # one fused RTI step per program: fixed work
 
     def __init__(self, config: BackendConfig) -> None:
         super().__init__(config)

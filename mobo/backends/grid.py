@@ -16,6 +16,7 @@ class GridBackend(Backend):
     """
 
     name = "grid"
+    bounded = True
 
     def solve(self, problem: Problem) -> BackendResult:
         """Pick the method's best admissible grid candidate."""

@@ -357,6 +357,7 @@ class RTIBackend(Backend):
     """
 
     name = "rti"
+    bounded = True  # one QP per program (iteration-capped)
 
     def __init__(self, config: BackendConfig) -> None:
         super().__init__(config)
