@@ -72,15 +72,14 @@ def test_report_writes_markdown_and_figures(tmp_path: Path):
         assert f"({name})" in text
 
 
-def test_report_command_reads_lists_and_lines(tmp_path: Path, capsys):
-    """``mobo report`` takes a JSON list or JSON lines; an empty file is an error."""
-    recs = _records(2)
-    lst, lines = tmp_path / "r.json", tmp_path / "r.jsonl"
-    lst.write_text(json.dumps(recs))
+def test_report_command_reads_json_lines(tmp_path: Path, capsys):
+    """``mobo report`` takes JSON lines (a sweep's file); an empty file is an error."""
+    recs = [{k: v for k, v in r.items() if k != "trajectory"} for r in _records(2)]
+    lines = tmp_path / "r.jsonl"
     lines.write_text("\n".join(json.dumps(r) for r in recs) + "\n")
-    for p in (lst, lines):
-        assert main(["report", str(p), "--out", str(tmp_path / p.suffix[1:])]) == 0
+    assert main(["report", str(lines), "--out", str(tmp_path / "out")]) == 0
     assert "Table 1" in capsys.readouterr().out
+    assert not (tmp_path / "out" / "gallery.png").exists()  # no trajectories, no gallery
     empty = tmp_path / "e.json"
     empty.write_text("[]")
     with pytest.raises(ConfigError):
