@@ -114,9 +114,9 @@ def obstacle_distance(grid: GridSpec, circles: Any, cap: float = 1.0) -> np.ndar
         return out.reshape(nx, ny)
     res = grid.resolution
     reach = int(math.ceil((cap + float(c[:, 2].max())) / res)) + 1
-    di, dj = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1),
+    mi, mj = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1),
                          indexing="ij")
-    di, dj = di.ravel(), dj.ravel()
+    di, dj = mi.ravel(), mj.ravel()
     ci = np.floor((c[:, 0] - grid.origin[0]) / res).astype(int)
     cj = np.floor((c[:, 1] - grid.origin[1]) / res).astype(int)
     ii = ci[:, None] + di[None, :]

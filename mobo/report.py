@@ -44,7 +44,7 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def bootstrap_mean(values: Sequence[float], resamples: int = BOOTSTRAP,
+def bootstrap_mean(values: Sequence[float | None], resamples: int = BOOTSTRAP,
                    seed: int = BOOTSTRAP_SEED) -> tuple[float, float, float]:
     """Mean and percentile-bootstrap 95% interval (mean, lo, hi); NaNs for no values."""
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
