@@ -258,6 +258,18 @@ def test_reference_is_the_scheduled_command():
     assert planner.reference(s) is s
 
 
+def test_ties_go_to_the_plan_nearest_the_previous_schedule():
+    """Among equally good plans (iwgp, every aspiration met) the plan nearest the previous
+    schedule over the whole horizon wins: holding a satisfactory command, not a ramp."""
+    c = ctrl("iwgp", horizon=3)
+    c._prev = (0.15, 0.0)
+    s, window, _ = cycle(c, Observation(np.zeros((0, 2)), (3.0, 0.0), v=0.15, omega=0.0))
+    diag = {}
+    # a warm start other than the previous command, so that "hold warm" is not the answer
+    assert HorizonPlanner(c, 3).plan(s, window, (0.17, 0.05), None, diag) == (0.15, 0.0)
+    assert diag["horizon_plan"] == [[0.15, 0.0]] * 3
+
+
 def test_projection_gives_the_chained_window():
     """project_plans clips arbitrary plans onto the chained dynamic window."""
     rng = np.random.default_rng(1)
