@@ -345,6 +345,8 @@ class Controller:
         """Start a new episode: forget the previous command and warm starts."""
         self._prev = (0.0, 0.0)
         self._pending = None
+        if getattr(self, "_planner", None) is not None:
+            self._planner.reset()
         if getattr(self, "faults", None) is not None:
             self.faults.reset()
         self.backend.reset()
