@@ -417,7 +417,7 @@ def simulate(
         else:
             b = arbiter.shapes[0].body.position
             x, y = float(b.x), float(b.y)
-        contacts.append(Contact(clock["t"], x, y, clock["step"]))
+        contacts.append(Contact(clock["t"], x, y, int(clock["step"])))
 
     space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=_begin)
 
@@ -522,7 +522,8 @@ def simulate(
     ep = Episode(
         scenario=scn.name, method=str(getattr(ctrl, "method_name", method)), plant=scn.plant,
         seed=seed, solver=str(getattr(ctrl, "solver_name", solver)), period=period,
-        substeps=n_sub, start=tuple(scn.start), goal=(gx, gy), goal_tolerance=scn.goal_tolerance,
+        substeps=n_sub, start=(scn.start[0], scn.start[1], scn.start[2]), goal=(gx, gy),
+        goal_tolerance=scn.goal_tolerance,
         time_limit=limit, radius=spec.radius, v_max=spec.v_max, omega_max=spec.omega_max,
         t=np.asarray(ts, float), pose=pose_arr,
         clearance=np.asarray(clear, float),

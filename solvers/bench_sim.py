@@ -79,8 +79,8 @@ def main() -> None:
                 ok = "" if tgt is None else ("met" if rtf >= tgt else f"missed ({tgt:g}x)")
                 print(f"| {plant} | {solver} | {scn} | {sim:.1f} | {rtf:.0f}x | "
                       f"{share['sensor']:.0f} % | {share['controller']:.0f} % | "
-                      f"{share['physics']:.0f} % | {share['record']:.0f} % | {share['setup']:.0f} % | "
-                      f"{rtf_nc:.0f}x | "
+                      f"{share['physics']:.0f} % | {share['record']:.0f} % | "
+                      f"{share['setup']:.0f} % | {rtf_nc:.0f}x | "
                       f"{r['dec_med']:.2f} / {r['dec_p99']:.2f} | {ok} |", flush=True)
 
 
