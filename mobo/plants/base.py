@@ -66,6 +66,15 @@ class Plant(Protocol):
 PLANTS: Registry = Registry("plant")
 
 
+def approach(x: float, target: float, step: float) -> float:
+    """Move ``x`` toward ``target`` by at most ``step`` (a rate-limited setpoint)."""
+    if target > x + step:
+        return x + step
+    if target < x - step:
+        return x - step
+    return target
+
+
 def wrap_angle(a: float) -> float:
     """Wrap an angle [rad] to (-pi, pi]."""
     return math.atan2(math.sin(a), math.cos(a))

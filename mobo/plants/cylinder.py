@@ -20,19 +20,11 @@ from mobo.exceptions import ConfigError
 from mobo.plants.base import (
     COLLISION_ROBOT,
     PLANTS,
+    approach,
     check_params,
     nearest_obstacle,
     robot_filter,
 )
-
-
-def _approach(x: float, target: float, step: float) -> float:
-    """Move ``x`` toward ``target`` by at most ``step``."""
-    if target > x + step:
-        return x + step
-    if target < x - step:
-        return x - step
-    return target
 
 
 class CylinderPlant:
@@ -136,8 +128,8 @@ class CylinderPlant:
     def substep(self, dt: float) -> None:
         """Ramp the control body toward the command for one substep of ``dt`` [s]."""
         s = self.spec
-        self._v = _approach(self._v, self._cmd[0], s.accel_max * dt)
-        self._w = _approach(self._w, self._cmd[1], s.alpha_max * dt)
+        self._v = approach(self._v, self._cmd[0], s.accel_max * dt)
+        self._w = approach(self._w, self._cmd[1], s.alpha_max * dt)
         c, sn = self.body.rotation_vector
         self.control.velocity = (c * self._v, sn * self._v)
         self.control.angular_velocity = self._w

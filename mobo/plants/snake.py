@@ -34,7 +34,14 @@ import pymunk.batch as pb
 
 from mobo.controller import RobotSpec
 from mobo.exceptions import ConfigError
-from mobo.plants.base import COLLISION_ROBOT, PLANTS, check_params, nearest_obstacle, robot_filter
+from mobo.plants.base import (
+    COLLISION_ROBOT,
+    PLANTS,
+    approach,
+    check_params,
+    nearest_obstacle,
+    robot_filter,
+)
 from mobo.plants.gait import SHIPPED, GaitModel
 
 _GET = (pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.ANGLE
@@ -55,14 +62,6 @@ _S_F = _SLAY[pb.BodyFields.FORCE][0]
 _S_T = _SLAY[pb.BodyFields.TORQUE][0]
 
 _group_counter = [0x5A4E0000]
-
-
-def _approach(x: float, target: float, step: float) -> float:
-    if target > x + step:
-        return x + step
-    if target < x - step:
-        return x - step
-    return target
 
 
 class SnakePlant:
@@ -243,8 +242,8 @@ class SnakePlant:
 
     def substep(self, dt: float) -> None:
         """Advance the gait, set the servo rates and apply ground friction (before space.step)."""
-        self.f = _approach(self.f, self._f_cmd, self.f_rate * dt)
-        self.gamma = _approach(self.gamma, self._g_cmd, self.gamma_rate * dt)
+        self.f = approach(self.f, self._f_cmd, self.f_rate * dt)
+        self.gamma = approach(self.gamma, self._g_cmd, self.gamma_rate * dt)
 
         buf = self._buf
         buf.clear()
