@@ -3,6 +3,7 @@
     python solvers/bench_barn.py                       # 300 worlds x 4 methods, local pool
     python solvers/bench_barn.py --modes local,dask1,dask2 --worlds 0-59
     python solvers/bench_barn.py --guide none --jobs 2 --out /tmp/bench
+    python solvers/bench_barn.py --options '{"plant_params": {"period": 0.1}}'   # 10 Hz
 
 Modes: ``local`` (a process pool of ``--jobs`` processes, default every core), ``daskN`` (a
 scheduler and N single-threaded workers started here on 127.0.0.1, stopped at the end). Each
@@ -91,6 +92,8 @@ def main() -> int:
     ap.add_argument("--solver", default="grid")
     ap.add_argument("--modes", default="local")
     ap.add_argument("--jobs", type=int, default=None, help="local pool size (default: cores)")
+    ap.add_argument("--options", default="{}",
+                    help='BARN episode options as JSON, e.g. \'{"plant_params": {"period": 0.1}}\'')
     ap.add_argument("--out", default="bench_barn")
     args = ap.parse_args()
 
@@ -98,14 +101,14 @@ def main() -> int:
     worlds = barn.split(args.worlds)
     methods = [m for m in args.methods.split(",") if m]
     tasks = sweep.make_tasks([f"barn:{w}" for w in worlds], methods, [0], solver=args.solver,
-                             guides=[args.guide], data=path)
+                             guides=[args.guide], options=json.loads(args.options), data=path)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     summary: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                                  "platform": platform.platform(),
                                  "load_before": os.getloadavg()},
                      "worlds": args.worlds, "methods": methods, "guide": args.guide,
-                     "solver": args.solver, "modes": {}}
+                     "solver": args.solver, "options": json.loads(args.options), "modes": {}}
     for mode in args.modes.split(","):
         procs: list[subprocess.Popen] = []
         client = None
