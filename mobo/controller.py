@@ -406,8 +406,9 @@ class Controller:
         """
         import time
 
-        from mobo.backends.base import Problem, exact_select
-        from mobo.window import Window
+        from mobo.backends.base import Problem, exact_select, score
+        from mobo.situation import Candidates
+        from mobo.window import Window, admissible
 
         t0 = time.perf_counter()
         s, dropped = self._situation(obs)
@@ -429,9 +430,18 @@ class Controller:
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
             return self._finish(s, v, w, "arrived", t0, diag)
+        pv, pw = window.clip(*self._prev)
+        if self.method.may_keep_previous:
+            # satisficing shortcut: score the previous command alone first. If the method
+            # keeps it, the coarse grid could not change the answer (the previous command is
+            # admissible, so the grid is not "blocked"), and 106 exact candidates are saved.
+            prev = Candidates([pv], [pw], s)
+            sc_prev = score(self.method.behaviours, prev)
+            if self.method.keeps_previous(sc_prev[0], bool(admissible(prev)[0])):
+                return self._finish(s, pv, pw, "satisficed", t0, diag,
+                                    (sc_prev[0], float(prev.distance[0])))
         # exact coarse grid: warm start, admissibility check and the NLP's safeguard
         vg, wg = window.grid(*self.warm_grid)
-        pv, pw = window.clip(*self._prev)
         vg, wg = np.append(vg, pv), np.append(wg, pw)
         i0, cands, scores, ok = exact_select(self.method, s, vg, wg)
         if i0 < 0:

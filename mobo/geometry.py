@@ -32,6 +32,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mobo import native
+
 #: Below this |curvature| [1/m] an arc is treated as straight (lateral error
 #: at 1 m of travel below 1e-9 m).
 STRAIGHT_KAPPA = 1e-9
@@ -130,7 +132,25 @@ def arc_distance(
         [0, max_range]; 0 if a point is inside the disc; ``max_range`` when turning
         in place or standing still with no point inside the disc.
 
+    Evaluated by the native C kernel (:mod:`mobo.native`) when it is available, else by
+    :func:`numpy_arc_distance`; the two agree to rounding of ``atan2``/``asin``.
+
     """
+    pts = _as_points(points)
+    v_arr, w_arr = np.asarray(v, float), np.asarray(omega, float)
+    if v_arr.shape != w_arr.shape:
+        v_arr, w_arr = np.broadcast_arrays(v_arr, w_arr)
+    if pts.shape[0] == 0:
+        return np.full(v_arr.shape, float(max_range))
+    fast = native.arc_distance(v_arr.reshape(-1), w_arr.reshape(-1), pts, radius, max_range)
+    if fast is not None:
+        return fast.reshape(v_arr.shape)
+    return numpy_arc_distance(v_arr, w_arr, pts, radius, max_range)
+
+
+def numpy_arc_distance(v: ArrayLike, omega: ArrayLike, points: ArrayLike, radius: float,
+                       max_range: float) -> np.ndarray:
+    """The numpy implementation of :func:`arc_distance` (the reference of the C kernel)."""
     pts = _as_points(points)
     v_arr, w_arr = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
     shape = v_arr.shape

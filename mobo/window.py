@@ -33,16 +33,33 @@ class Window:
 
     def clip(self, v: float, omega: float) -> tuple[float, float]:
         """Project a command into the window."""
-        return (float(np.clip(v, self.v_lo, self.v_hi)),
-                float(np.clip(omega, self.w_lo, self.w_hi)))
+        return (float(min(max(v, self.v_lo), self.v_hi)),
+                float(min(max(omega, self.w_lo), self.w_hi)))
 
     def grid(self, nv: int, nw: int) -> tuple[np.ndarray, np.ndarray]:
-        """A regular nv x nw grid over the window, flattened (K = nv * nw)."""
-        vv, ww = np.meshgrid(
-            np.linspace(self.v_lo, self.v_hi, nv), np.linspace(self.w_lo, self.w_hi, nw),
-            indexing="ij",
-        )
-        return vv.reshape(-1), ww.reshape(-1)
+        """A regular nv x nw grid over the window, flattened (K = nv * nw), v-major.
+
+        The same values as ``np.meshgrid(np.linspace(v_lo, v_hi, nv), np.linspace(w_lo,
+        w_hi, nw), indexing="ij")``, without its per-call overhead.
+        """
+        vs, ws = _linspace(self.v_lo, self.v_hi, nv), _linspace(self.w_lo, self.w_hi, nw)
+        return np.repeat(vs, nw), np.tile(ws, nv)
+
+
+_ARANGE: dict[int, np.ndarray] = {}
+
+
+def _linspace(a: float, b: float, n: int) -> np.ndarray:
+    """``np.linspace(a, b, n)`` bit for bit (i * step + a, the last value exactly b)."""
+    idx = _ARANGE.get(n)
+    if idx is None:
+        idx = _ARANGE[n] = np.arange(n, dtype=float)
+    if n < 2:
+        return np.full(n, float(a))
+    step = (b - a) / (n - 1)
+    out = idx * step + a if step != 0 else idx / (n - 1) * (b - a) + a
+    out[-1] = b
+    return out
 
 
 def admissible(cands: Candidates) -> np.ndarray:

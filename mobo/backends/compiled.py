@@ -27,12 +27,7 @@ Needs a C compiler (``gcc`` or ``$CC``) when ``compile=True``; raises
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-import shutil
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -40,6 +35,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from mobo import native
 from mobo.backends.base import BACKENDS, Backend, BackendConfig, BackendResult, Problem
 from mobo.backends.ipopt import point_slots
 from mobo.backends.rti import (
@@ -75,15 +71,12 @@ CONIC_QUIET: dict[str, dict[str, Any]] = {
 
 def cache_dir(option: str | None = None) -> Path:
     """Directory of compiled libraries."""
-    if option is not None:
-        return Path(option)
-    base = os.environ.get("MOBO_CACHE")
-    return (Path(base) if base else Path.home() / ".cache" / "mobo") / "compiled"
+    return native.cache_dir("compiled", option)
 
 
 def compile_library(source: str, name: str, compiler: str | None, flags: tuple[str, ...],
                     directory: Path) -> tuple[Path, bool]:
-    """Compile C ``source`` into a shared library cached by content hash.
+    """Compile C ``source`` into a shared library cached by hash (CasADi version in the key).
 
     Returns:
         (path of the library, whether it was built now (False: loaded from the cache)).
@@ -92,27 +85,11 @@ def compile_library(source: str, name: str, compiler: str | None, flags: tuple[s
         SolverError: no compiler or a failed compilation.
 
     """
-    cc = compiler or os.environ.get("CC") or "gcc"
-    if shutil.which(cc) is None:
-        raise SolverError(f"compiled back end: C compiler {cc!r} not found (set $CC or the "
-                          f"'compiler' option, or use compile=False)")
-    cmd = [cc, *flags, "-fPIC", "-shared"]
-    key = "\0".join([source, " ".join(cmd), ca.CasadiMeta.version()])
-    digest = hashlib.sha256(key.encode())
-    lib = directory / f"{name}-{digest.hexdigest()[:20]}.so"
-    if lib.exists():
-        return lib, False
-    directory.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        src = Path(tmp) / f"{name}.c"
-        src.write_text(source)
-        out = Path(tmp) / lib.name
-        r = subprocess.run([*cmd, str(src), "-o", str(out), "-lm"], capture_output=True,
-                           text=True, check=False)
-        if r.returncode != 0:
-            raise SolverError(f"compiled back end: {cc} failed: {r.stderr.strip()[:400]}")
-        os.replace(out, lib)  # atomic: concurrent builders never see a partial library
-    return lib, True
+    try:
+        return native.compile_library(source, name, compiler, flags, directory,
+                                      key_extra=ca.CasadiMeta.version())
+    except SolverError as e:
+        raise SolverError(f"compiled back end: {e} (or use compile=False)") from e
 
 
 def fused_step(qd: ca.Function, post: ca.Function, nx: int, ng: int, n_b: int, n_p: int,

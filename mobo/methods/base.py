@@ -112,6 +112,11 @@ class Method(ABC):
         order = np.lexsort((self.tiebreak(scores, cands)[idx], loss))
         return int(idx[order[0]])
 
+    @property
+    def may_keep_previous(self) -> bool:
+        """Whether :meth:`keeps_previous` can ever say yes (the controller then checks it first)."""
+        return False
+
     def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
         """Whether the previous command (clipped to the window) is already this method's answer.
 

@@ -50,20 +50,24 @@ def worst_case_weights(keys: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.n
         Weights (n,) in W.
 
     """
-    w = lo.astype(float).copy()
-    rem = 1.0 - w.sum()
-    cap = hi - lo
-    for val in np.unique(np.round(keys, 12))[::-1]:
+    # plain Python floats: n is the number of behaviours (3), numpy calls would dominate
+    kr = np.round(np.asarray(keys, float), 12).tolist()
+    lo_l = [float(x) for x in lo]
+    cap = [float(h) - float(x) for h, x in zip(hi, lo, strict=True)]
+    w = list(lo_l)
+    rem = 1.0 - sum(lo_l) if len(lo_l) < 8 else 1.0 - float(np.sum(lo))
+    for val in sorted(set(kr), reverse=True):
         if rem <= 1e-15:
             break
-        grp = np.flatnonzero(np.round(keys, 12) == val)
-        c = cap[grp].sum()
+        grp = [i for i, k in enumerate(kr) if k == val]
+        c = sum(cap[i] for i in grp) if len(grp) < 8 else float(np.sum([cap[i] for i in grp]))
         if c <= 0:
             continue
         take = min(rem, c)
-        w[grp] += take * cap[grp] / c
+        for i in grp:
+            w[i] += take * cap[i] / c
         rem -= take
-    return w
+    return np.array(w)
 
 
 def worst_case_value(d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -117,6 +121,11 @@ class IWGP(Method):
             loss = np.where(loss <= SATISFIED_TOL, 0.0, loss)
         order = np.lexsort((self.tiebreak(scores, cands)[idx], np.round(loss, 12)))
         return int(idx[order[0]])
+
+    @property
+    def may_keep_previous(self) -> bool:
+        """True with the satisficing rule."""
+        return self.satisfice
 
     def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
         """The previous command is the nearest satisfactory one if it meets every aspiration."""
