@@ -217,6 +217,7 @@ class Laser2D(_RaySensor):
         self.sigma = _check("sigma", sigma, strict=False)
         self._static_key: tuple[int, int] | None = None
         self._static: tuple[np.ndarray, np.ndarray, bool] | None = None
+        self._movers: list[Any] = []
 
     def _noisy(self, r: np.ndarray) -> np.ndarray:
         z = self.rng.standard_normal(self.n_rays)
@@ -255,14 +256,16 @@ class Laser2D(_RaySensor):
         """Exact range [m] of every beam to the first obstacle (``inf`` for no hit)."""
         if self.method == "query":
             return super().true_ranges(space, sensor_pose)
-        statics: list[Any] = []
-        movers: list[Any] = []
-        for sh in space.shapes:
-            (statics if sh.body.body_type == pymunk.Body.STATIC else movers).append(sh)
-        key = (id(space), len(statics))
+        shapes = space.shapes
+        key = (id(space), len(shapes))
         if key != self._static_key or self._static is None:
+            # classify once per world (a shape added or removed changes the key); the
+            # static geometry is fixed, moving shapes are re-read every scan
+            statics = [sh for sh in shapes if sh.body.body_type == pymunk.Body.STATIC]
+            self._movers = [sh for sh in shapes if sh.body.body_type != pymunk.Body.STATIC]
             self._static = self._geometry(statics)
             self._static_key = key
+        movers = self._movers
         c_s, s_s, ok_s = self._static
         c_m, s_m, ok_m = self._geometry(movers)
         if not (ok_s and ok_m):
