@@ -351,6 +351,26 @@ class Controller:
             self.faults.reset()
         self.backend.reset()
 
+    @property
+    def previous(self) -> tuple[float, float]:
+        """The previous command (v [m/s], omega [rad/s]) the next :meth:`step` starts from.
+
+        Set it to resume from a known state, e.g. to replay a recorded cycle or to hand
+        over from another controller; it must be finite (the next step clips it to the
+        dynamic window). :meth:`reset` sets it to (0, 0).
+        """
+        return self._prev
+
+    @previous.setter
+    def previous(self, value: tuple[float, float]) -> None:
+        try:
+            v, w = (float(x) for x in value)
+        except (TypeError, ValueError) as e:
+            raise ConfigError("previous", f"must be two numbers (v, omega), got {value!r}") from e
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ConfigError("previous", f"must be finite, got {value!r}")
+        self._prev = (v, w)
+
     # ------------------------------------------------------------------------------------------
     def _situation(self, obs: Observation) -> tuple[Any, int]:
         from mobo.situation import Situation

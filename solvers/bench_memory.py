@@ -44,7 +44,7 @@ def main() -> None:
     obs = observations()
     ctrl = Controller(ROBOT, method=a.method, solver=a.solver)
     for o, prev in obs:  # warm-up: every code path once
-        ctrl._prev = prev
+        ctrl.previous = prev
         ctrl.step(o)
     gc.collect()
     if a.heap:
@@ -60,7 +60,7 @@ def main() -> None:
             heap = f"{tracemalloc.get_traced_memory()[0] / 2**20:.2f}" if a.heap else "-"
             print(f"| {i} | {rss_mb():.1f} | {heap} | {time.time() - t0:.0f} |", flush=True)
         o, prev = obs[i % len(obs)]
-        ctrl._prev = prev
+        ctrl.previous = prev
         ctrl.step(o)
 
 

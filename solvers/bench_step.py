@@ -54,12 +54,12 @@ def bench(method: str, solver: str, obs, repeat: int) -> dict:
     """Time ``step`` on every observation ``repeat`` times."""
     ctrl = Controller(ROBOT, method=method, solver=solver)
     for o, prev in obs[:5]:
-        ctrl._prev = prev
+        ctrl.previous = prev
         ctrl.step(o)
     ts, statuses = [], {}
     for _ in range(repeat):
         for o, prev in obs:
-            ctrl._prev = prev
+            ctrl.previous = prev
             t0 = time.perf_counter()
             cmd = ctrl.step(o)
             ts.append(time.perf_counter() - t0)

@@ -162,7 +162,7 @@ def run_pair(method: str, backend: str, cycles: list[Cycle], refs: list[np.ndarr
         best = best_cpu = math.inf
         cmd = None
         for _ in range(repeat):
-            ctrl._prev = c.prev  # replay: the controller state this cycle started from
+            ctrl.previous = c.prev  # replay: the controller state this cycle started from
             t0 = time.process_time()
             cmd = ctrl.step(c.obs)
             best_cpu = min(best_cpu, time.process_time() - t0)

@@ -111,7 +111,7 @@ def profile(method: str, backend: str, cycles: list) -> dict[str, np.ndarray]:
                                             window_center=c.window_center, **KW)
                     instrument(ctrls[key], timer)
                 ctrl = ctrls[key]
-                ctrl._prev = c.prev  # replay: the controller state of the recorded cycle
+                ctrl.previous = c.prev  # replay: the controller state of the recorded cycle
                 timer.t, timer.select_calls = {}, 0
                 t0, w0 = clock(), time.perf_counter()
                 cmd = ctrl.step(c.obs)
@@ -165,12 +165,12 @@ def main() -> None:
         mine = [c for c in cycles if c.spec == cycles[0].spec
                 and c.window_center == cycles[0].window_center]
         for c in mine:
-            ctrl._prev = c.prev
+            ctrl.previous = c.prev
             ctrl.step(c.obs)
         pr = cProfile.Profile()
         pr.enable()
         for c in mine:
-            ctrl._prev = c.prev
+            ctrl.previous = c.prev
             ctrl.step(c.obs)
         pr.disable()
         s = io.StringIO()

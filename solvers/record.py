@@ -109,7 +109,7 @@ def _episode_synthetic(scn_name: str, plant: str, spec: RobotSpec, method: str, 
         pts = sensor.read(world.space, pose, pose)
         g = _to_frame(goal, pose)
         obs = Observation(points=pts, goal=g, v=v, omega=w)
-        prev = ctrl._prev  # the controller's state that this cycle starts from
+        prev = ctrl.previous  # the controller's state that this cycle starts from
         out.append(Cycle(scn.name, plant, spec, obs, (float(prev[0]), float(prev[1]))))
         cmd = ctrl.step(obs)
         if cmd.status == "arrived" or math.hypot(*g) <= scn.goal_tolerance:
@@ -138,7 +138,7 @@ class _Recorder:
         self.ctrl.reset()  # type: ignore[attr-defined]
 
     def step(self, obs: Observation) -> object:
-        prev = self.ctrl._prev  # type: ignore[attr-defined]  # the state this cycle starts from
+        prev = self.ctrl.previous  # the state this cycle starts from
         self.cycles.append(Cycle(self.scenario, self.plant, self.spec, obs,
                                  (float(prev[0]), float(prev[1])),
                                  self.ctrl.window_center))  # type: ignore[attr-defined]

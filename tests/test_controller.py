@@ -235,3 +235,19 @@ def test_budget_validation():
     """A non-positive budget is refused, naming the field."""
     with pytest.raises(ConfigError, match="budget"):
         Controller(ROBOT, budget=-1.0)
+
+
+def test_previous_command_is_public_and_validated():
+    from mobo.exceptions import ConfigError
+
+    ctrl = Controller(RobotSpec(radius=0.08, v_max=0.3, omega_max=1.5, accel_max=0.5,
+                                alpha_max=3.0, period=0.05), "iwgp", "grid")
+    assert ctrl.previous == (0.0, 0.0)
+    ctrl.previous = (0.2, -0.5)
+    assert ctrl.previous == (0.2, -0.5)
+    for bad in [(float("nan"), 0.0), (0.1,), "ab", None]:
+        with pytest.raises(ConfigError, match="previous"):
+            ctrl.previous = bad  # type: ignore[assignment]
+    assert ctrl.previous == (0.2, -0.5)  # a rejected value loses nothing
+    ctrl.reset()
+    assert ctrl.previous == (0.0, 0.0)

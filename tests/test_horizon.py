@@ -46,7 +46,7 @@ def cycle(c, obs):
     s, _ = c._situation(obs)
     window = Window.around(c.robot, s.v, s.omega)
     vg, wg = window.grid(*c.warm_grid)
-    pv, pw = window.clip(*c._prev)
+    pv, pw = window.clip(*c.previous)
     vg, wg = np.append(vg, pv), np.append(wg, pw)
     i0, _, _, _ = exact_select(c.method, s, vg, wg)
     return s, window, (float(vg[i0]), float(wg[i0]))
@@ -262,7 +262,7 @@ def test_ties_go_to_the_plan_nearest_the_previous_schedule():
     """Among equally good plans (iwgp, every aspiration met) the plan nearest the previous
     schedule over the whole horizon wins: holding a satisfactory command, not a ramp."""
     c = ctrl("iwgp", horizon=3)
-    c._prev = (0.15, 0.0)
+    c.previous = (0.15, 0.0)
     s, window, _ = cycle(c, Observation(np.zeros((0, 2)), (3.0, 0.0), v=0.15, omega=0.0))
     diag = {}
     # a warm start other than the previous command, so that "hold warm" is not the answer

@@ -66,7 +66,7 @@ def replay(backend: str, method: str) -> list:
         ctrl = Controller(ROBOT, method=method, solver=backend)
         out = []
         for c in CYCLES:
-            ctrl._prev = tuple(c["prev"])  # replay: the state the recorded cycle started from
+            ctrl.previous = tuple(c["prev"])  # replay: the state the recorded cycle started from
             out.append((c, ctrl.step(observation(c)), ctrl))
         _RUNS[key] = out
     return _RUNS[key]
@@ -78,7 +78,7 @@ def reference(method: str) -> list:
         ctrl = Controller(ROBOT, method=method, solver="grid")
         refs = []
         for c in CYCLES:
-            ctrl._prev = tuple(c["prev"])
+            ctrl.previous = tuple(c["prev"])
             s, _ = ctrl._situation(observation(c))
             win = Window.around(ROBOT, s.v, s.omega)
             v, w = win.grid(*REF_GRID)

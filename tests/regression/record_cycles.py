@@ -67,7 +67,7 @@ def record(steps: int = 260, every: int = 2) -> list[dict]:
             g = (c * gx + s * gy, -s * gx + c * gy)
             if math.hypot(*g) < 0.1:
                 break
-            prev = ctrl._prev
+            prev = ctrl.previous
             obs = Observation(points=np.array(pts).reshape(-1, 2), goal=g, v=v, omega=w)
             cmd = ctrl.step(obs)
             if k % every == 0:

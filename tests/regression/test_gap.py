@@ -21,7 +21,7 @@ def gaps(method: str, solver: str = "ipopt", reference=(61, 91)) -> np.ndarray:
     for c in CYCLES:
         obs = Observation(points=np.array(c["points"], float).reshape(-1, 2), goal=c["goal"],
                           v=c["v"], omega=c["omega"])
-        ctrl._prev = tuple(c["prev"])
+        ctrl.previous = tuple(c["prev"])
         cmd = ctrl.step(obs)
         if cmd.status in ("arrived", "blocked"):
             continue

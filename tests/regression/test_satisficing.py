@@ -18,7 +18,7 @@ def command(method, case, solver="ipopt"):
         CTRL[key] = Controller(ROBOT, method=method, solver=solver)
     c = CTRL[key]
     c.reset()
-    c._prev = (case["v"], case["omega"])  # the recorded previous command
+    c.previous = (case["v"], case["omega"])  # the recorded previous command
     return c, c.step(to_observation(case))
 
 
