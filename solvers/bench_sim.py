@@ -7,11 +7,12 @@ Usage::
                                 [--time-limit 30] [--repeat 1]
 
 Runs each plant x solver x scenario episode in this process (one core; BLAS/OpenMP threads
-pinned to 1) with ``record=False`` and prints a markdown table: simulated seconds per wall
-second (real-time factor) of the whole loop, the share of wall time spent in sensing (plant
-state reads and the sensor), the controller, the physics (plant substeps, moving obstacles,
-``space.step``), the recording (clearance query, end tests) and the set-up (world, plant,
-controller construction), and the real-time factor the loop would reach without the
+pinned to 1) with ``record=False``, after a 1 s warm-up episode per plant and solver, and
+prints a markdown table: simulated seconds per wall second (real-time factor) of the whole
+loop, the share of wall time spent in sensing (plant state reads and the sensor), the
+controller, the physics (plant substeps, moving obstacles, ``space.step``), the recording
+(clearance query, end tests) and the set-up (world, plant, controller construction), and
+the real-time factor the loop would reach without the
 controller. Targets (issue 3): snake >= 20x, cylinder >= 100x.
 """
 
@@ -64,8 +65,16 @@ def main() -> None:
     print("| plant | solver | scenario | simulated s | RTF | sensing | controller | physics "
           "| record | set-up | RTF without controller | decision ms median / p99 | target |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    from mobo import native
+
+    print(f"arc distance: {native.status()}\n")
     for plant in args.plants.split(","):
         for solver in args.solvers.split(","):
+            # warm-up: imports, the native kernel, solver libraries (first-use costs of the
+            # process, not of an episode; each timed episode still builds its own world,
+            # plant and controller, counted in "set-up")
+            simulate(args.scenarios.split(",")[0], method=args.method, plant=plant,
+                     solver=solver, seed=0, record=False, time_limit=1.0)
             for scn in args.scenarios.split(","):
                 r = bench(plant, solver, scn, args.method, args.time_limit, args.repeat)
                 tm, sim = r["timing"], r["sim"]
