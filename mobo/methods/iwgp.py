@@ -81,6 +81,28 @@ def worst_case_value(d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarra
     return d @ lo + (alloc * ds).sum(axis=1)
 
 
+def polytope_vertices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """Vertices (m, n) of W = {lo <= w <= hi, sum w = 1}; ``None`` for n > 10 (too many).
+
+    A vertex has every coordinate but one at a bound; the free one is fixed by the sum.
+    """
+    n = len(lo)
+    if n > 10:
+        return None
+    out = []
+    for free in range(n):
+        others = [i for i in range(n) if i != free]
+        for bits in range(2 ** (n - 1)):
+            w = np.empty(n)
+            for j, i in enumerate(others):
+                w[i] = hi[i] if (bits >> j) & 1 else lo[i]
+            w[free] = 1.0 - sum(w[i] for i in others)
+            if lo[free] - 1e-12 <= w[free] <= hi[free] + 1e-12:
+                w[free] = min(max(w[free], lo[free]), hi[free])
+                out.append(w)
+    return np.unique(np.array(out), axis=0) if out else None
+
+
 class IWGP(Method):
     """Robust interval-weighted goal programming with the satisficing rule.
 
@@ -98,6 +120,9 @@ class IWGP(Method):
             raise ConfigError("intervals",
                               "the weight polytope is empty: need sum(lo) <= 1 <= sum(hi)")
         self.satisfice = bool(satisfice)
+        # the inner max of a linear function over W is attained at a vertex: one small
+        # matrix product instead of the sort-based water-filling (same value to 1e-16)
+        self._vertices = polytope_vertices(self.lo, self.hi)
 
     def key(self) -> tuple[Any, ...]:
         """Include the satisficing flag."""
@@ -109,7 +134,10 @@ class IWGP(Method):
 
     def loss(self, scores: np.ndarray) -> np.ndarray:
         """Worst-case weighted deviation over W (K,)."""
-        return worst_case_value(self.deviations(scores), self.lo, self.hi)
+        d = self.deviations(scores)
+        if self._vertices is None:
+            return worst_case_value(d, self.lo, self.hi)
+        return (d @ self._vertices.T).max(axis=1)
 
     def select(self, scores: np.ndarray, ok: np.ndarray, cands: Candidates) -> int:
         """Min worst case; among satisfactory commands (loss 0) the nearest previous one."""

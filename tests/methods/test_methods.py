@@ -93,3 +93,31 @@ def test_admissibility_mask_is_respected():
                                                 _cands([0.1, 0.1], [0, 0])) == 1
         assert cls(default_behaviours()).select(s, np.array([False, False]),
                                                 _cands([0.1, 0.1], [0, 0])) == -1
+
+
+def test_polytope_vertices_of_the_paper_polytope():
+    from mobo.methods.iwgp import polytope_vertices
+
+    v = polytope_vertices(LO, HI)
+    assert sorted(map(tuple, v.round(12))) == sorted(map(tuple, VERTICES.round(12)))
+
+
+def test_iwgp_loss_by_vertices_equals_water_filling():
+    """The vertex form of the inner max agrees with the greedy water-filling on random polytopes."""
+    from mobo.behaviours import Clearance, Forward, Heading, Smoothness
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 4):
+        for _ in range(30):
+            lo = rng.uniform(0, 0.3, n) * rng.integers(0, 2, n)
+            hi = lo + rng.uniform(0.05, 1.0, n)
+            if lo.sum() > 1 or hi.sum() < 1:
+                continue
+            bs = [Forward(), Heading(), Clearance(), Smoothness()][:n]
+            for b, a, c in zip(bs, lo, hi, strict=True):
+                b.interval = (float(a), float(c))
+            m = IWGP(bs)
+            assert m._vertices is not None
+            sc = rng.uniform(0, 1, (200, n))
+            ref = worst_case_value(m.deviations(sc), m.lo, m.hi)
+            assert np.max(np.abs(m.loss(sc) - ref)) <= 1e-12
