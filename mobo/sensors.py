@@ -108,8 +108,46 @@ class _RaySensor:
     def _noisy(self, r: np.ndarray) -> np.ndarray:
         return r
 
+    def scan(self, space: pymunk.Space, sensor_pose: Pose) -> np.ndarray:
+        """Measured range [m] of every ray, noise and dropouts applied (``inf``: no return).
+
+        Args:
+            space: the pymunk world.
+            sensor_pose: sensor (x [m], y [m], heading [rad]) in the world frame.
+
+        Returns:
+            (n_rays,) ranges along :attr:`angles`; a ray with nothing within
+            ``max_range`` or a dropout gives ``inf``.
+
+        """
+        r = self._noisy(self.true_ranges(space, sensor_pose))
+        if self.dropout > 0:
+            r[self.rng.random(self.n_rays) < self.dropout] = np.inf
+        r[~(r <= self.max_range)] = np.inf
+        return r
+
+    def to_points(self, ranges: np.ndarray, sensor_pose: Pose, frame_pose: Pose) -> np.ndarray:
+        """Turn :meth:`scan` ranges into obstacle points (M, 2) [m] in the frame of ``frame_pose``.
+
+        Rays without a return give no point, or a point at ``max_range`` with
+        ``no_return="max"``.
+        """
+        r = np.asarray(ranges, dtype=float)
+        lost = ~(r <= self.max_range)
+        x, y, th = sensor_pose
+        dirs = self.directions(th)
+        if self.no_return == "max":
+            r = np.where(lost, self.max_range, r)
+        else:
+            keep = ~lost
+            r, dirs = r[keep], dirs[keep]
+        world = np.column_stack((x + r * dirs[:, 0], y + r * dirs[:, 1]))
+        return to_frame(world, frame_pose)
+
     def read(self, space: pymunk.Space, sensor_pose: Pose, frame_pose: Pose) -> np.ndarray:
         """Obstacle points (M, 2) [m] in the frame of ``frame_pose``.
+
+        The same as ``to_points(scan(space, sensor_pose), sensor_pose, frame_pose)``.
 
         Args:
             space: the pymunk world.
@@ -120,21 +158,7 @@ class _RaySensor:
             One row per ray with a return (all rays with ``no_return="max"``).
 
         """
-        r = self._noisy(self.true_ranges(space, sensor_pose))
-        if self.dropout > 0:
-            r[self.rng.random(self.n_rays) < self.dropout] = np.inf
-        lost = ~(r <= self.max_range)
-        if self.no_return == "max":
-            r = np.where(lost, self.max_range, r)
-        else:
-            keep = ~lost
-            r = r[keep]
-        x, y, th = sensor_pose
-        dirs = self.directions(th)
-        if self.no_return != "max":
-            dirs = dirs[keep]
-        world = np.column_stack((x + r * dirs[:, 0], y + r * dirs[:, 1]))
-        return to_frame(world, frame_pose)
+        return self.to_points(self.scan(space, sensor_pose), sensor_pose, frame_pose)
 
 
 @SENSORS.register("infrared")

@@ -30,6 +30,7 @@ import numpy as np
 
 from mobo.controller import Controller, Observation
 from mobo.exceptions import ConfigError
+from mobo.memory import ObstacleMemory
 from mobo.plants import COLLISION_OBSTACLE, COLLISION_ROBOT, PLANTS
 from mobo.scenario import Scenario, build_world, load_scenario
 from mobo.sensors import SENSORS
@@ -102,6 +103,39 @@ METHOD_OPTIONS: dict[str, dict[str, Any]] = {
 PLANT_PARAM_DEFAULTS: dict[str, dict[str, Any]] = {
     "snake": {"frame": "head", "radius": 0.18},
 }
+
+
+#: Parameters of the short-term obstacle memory (:class:`~mobo.memory.ObstacleMemory`) used
+#: unless the caller passes ``memory=`` (docs/metrics.md, "Closed-loop settings").
+MEMORY_DEFAULTS: dict[str, Any] = {}
+
+
+def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None) -> ObstacleMemory | None:
+    """The obstacle memory of an episode from ``simulate``'s ``memory`` argument.
+
+    Args:
+        memory: ``True`` (:data:`MEMORY_DEFAULTS`), a dict of
+            :class:`~mobo.memory.ObstacleMemory` parameters merged over them, an
+            ``ObstacleMemory`` (reset and used as is), or ``False``/``None`` (no memory).
+
+    Raises:
+        ConfigError: any other value, or a bad memory parameter.
+
+    """
+    if memory is None or memory is False:
+        return None
+    if memory is True:
+        return ObstacleMemory(**MEMORY_DEFAULTS)
+    if isinstance(memory, ObstacleMemory):
+        memory.reset()
+        return memory
+    if isinstance(memory, dict):
+        try:
+            return ObstacleMemory(**{**MEMORY_DEFAULTS, **memory})
+        except TypeError as e:
+            raise ConfigError("memory", f"unknown parameter in {sorted(memory)}: {e}") from e
+    raise ConfigError("memory", f"must be True, False, None, a dict or an ObstacleMemory, "
+                                f"got {memory!r}")
 
 
 def project_inside(points: np.ndarray, distance: float) -> np.ndarray:
@@ -330,6 +364,7 @@ def simulate(
     stuck_distance: float = STUCK_DISTANCE,
     world_seed: int | None = None,
     inside_margin: float | None = INSIDE_MARGIN,
+    memory: bool | dict[str, Any] | ObstacleMemory | None = False,
 ) -> Episode:
     """Run one closed-loop episode.
 
@@ -360,6 +395,11 @@ def simulate(
             file's seed (the shipped, checked layout).
         inside_margin: readings closer than ``radius + inside_margin`` [m] are moved out
             to that distance (:func:`project_inside`); ``None`` passes them unchanged.
+        memory: short-term obstacle memory (:func:`make_memory`): the returns of the
+            last seconds, kept in the world frame, are added to every reading in the
+            current robot frame. ``True`` uses :data:`MEMORY_DEFAULTS`; ``False`` (the
+            default: it did not change the issue-3 acceptance, docs/results.md) reads
+            the sensor alone.
 
     Returns:
         The :class:`Episode`.
@@ -394,6 +434,10 @@ def simulate(
 
     rng_sensor = np.random.default_rng(episode_seed(seed).spawn(1)[0])
     sensor = SENSORS.get(scn.sensor.kind)(**scn.sensor.params, seed=rng_sensor)
+    mem = make_memory(memory)
+    if mem is not None and not (hasattr(sensor, "scan") and hasattr(sensor, "angles")):
+        raise ConfigError("memory", f"sensor {scn.sensor.kind!r} has no scan(); pass "
+                                    "memory=False")
 
     opts = {**PLANT_CONTROLLER_DEFAULTS.get(scn.plant, {}), **(controller_options or {})}
     if "behaviours" not in opts:
@@ -455,7 +499,16 @@ def simulate(
         c0 = clk()
         clock["step"] = k
         pose = robot.pose()
-        pts = sensor.read(space, robot.sensor_pose(), pose)
+        sp = robot.sensor_pose()
+        if mem is None:
+            pts = sensor.read(space, sp, pose)
+        else:
+            ranges = sensor.scan(space, sp)
+            pts = sensor.to_points(ranges, sp, pose)
+            mem.update(t, sp, sensor.angles, ranges)
+            old = mem.points(pose, before=t)
+            if old.shape[0]:
+                pts = np.vstack((pts, old))
         if inside_margin is not None:
             pts = project_inside(pts, spec.radius + inside_margin)
         x, y, th = pose
@@ -544,6 +597,10 @@ def simulate(
                  "stop_on_contact": stop_on_contact, "stuck_time": stuck_time,
                  "stuck_distance": stuck_distance, "world_seed": world.seed,
                  "inside_margin": inside_margin,
+                 "memory": (None if mem is None else
+                            {k: getattr(mem, k) for k in ("duration", "cell", "max_points",
+                                                          "max_range", "keep_radius",
+                                                          "clear_width", "clear_margin")}),
                  "behaviours": [str(b.key()) for b in getattr(ctrl, "behaviours", [])]},
     )
     ep.timing = {"sensor": t_sensor, "controller": t_ctrl, "physics": t_phys, "record": t_rec,

@@ -80,15 +80,22 @@ class GaitModel:
         return self.k_w * gamma * math.exp((gamma / self.gamma_0) ** 2) / self.k_v
 
     # -- inverse ----------------------------------------------------------------------
-    def invert(self, v: float, omega: float) -> tuple[float, float]:
+    def invert(self, v: float, omega: float, priority: str = "turn") -> tuple[float, float]:
         """Gait (f [Hz], gamma [rad]) realising the command (v [m/s], omega [rad/s]).
 
         Speeds are clipped to [0, v_max] and turn rates to [-omega_max, omega_max].
         A turn tighter than :attr:`min_turn_radius` (including turning on the spot,
-        which a snake cannot do) uses ``gamma_max`` and the frequency that gives the
-        commanded turn rate: turning has priority, the speed becomes
-        ``|omega| * min_turn_radius``. Frequencies are clipped to [0, f_max].
+        which a snake cannot do) uses ``gamma_max``; with ``priority="turn"`` the
+        frequency gives the commanded turn rate and the speed becomes
+        ``|omega| * min_turn_radius`` (faster than commanded), with ``priority="speed"``
+        it gives the commanded speed and the turn rate becomes ``v / min_turn_radius``
+        (a command to stop stops). Frequencies are clipped to [0, f_max].
+
+        Raises:
+            ConfigError: ``priority`` is not ``"turn"`` or ``"speed"``.
         """
+        if priority not in ("turn", "speed"):
+            raise ConfigError("priority", f"must be 'turn' or 'speed', got {priority!r}")
         v = min(max(float(v), 0.0), self.v_max) if math.isfinite(v) else 0.0
         w = float(omega) if math.isfinite(omega) else 0.0
         w = min(max(w, -self.omega_max), self.omega_max)
@@ -97,6 +104,9 @@ class GaitModel:
             return (min(v / self.k_v, self.f_max), 0.0)
         if v <= 0.0 or aw / v >= self._ratio(self.gamma_max):
             g = self.gamma_max
+            if priority == "speed":
+                f = v / (self.k_v * math.exp(-((g / self.gamma_0) ** 2)))
+                return (min(f, self.f_max), math.copysign(g, w))
         else:
             target = aw / v
             lo, hi = 0.0, self.gamma_max

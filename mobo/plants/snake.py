@@ -95,6 +95,11 @@ class SnakePlant:
         smooth_heading: report the gait-averaged heading (see :meth:`pose`).
         velocity: ``"measured"`` (gait-averaged chassis motion) or ``"model"`` (the
             gait model's prediction for the current f, gamma: no lag, blind to walls).
+        tight_turn: a command tighter than the gait's smallest turn radius (turning
+            on the spot included): ``"turn"`` realises the turn rate (the snake then
+            moves faster than commanded), ``"speed"`` the speed (the turn is slower
+            than commanded; a command to stop stops). See
+            :meth:`~mobo.plants.gait.GaitModel.invert`.
 
     """
 
@@ -126,6 +131,7 @@ class SnakePlant:
         fade_cycles: float = 1.0,
         smooth_heading: bool = True,
         velocity: str = "measured",
+        tight_turn: str = "turn",
     ) -> None:
         if int(n_links) < 3:
             raise ConfigError("n_links", f"must be >= 3, got {n_links!r}")
@@ -160,6 +166,9 @@ class SnakePlant:
         if velocity not in ("measured", "model"):
             raise ConfigError("velocity", f"must be 'measured' or 'model', got {velocity!r}")
         self.velocity_source = velocity
+        if tight_turn not in ("turn", "speed"):
+            raise ConfigError("tight_turn", f"must be 'turn' or 'speed', got {tight_turn!r}")
+        self.tight_turn = tight_turn
         self._window_count = 0
 
         x, y, th = (float(p) for p in pose)
@@ -217,7 +226,7 @@ class SnakePlant:
     def apply(self, v: float, omega: float) -> None:
         """Set the commanded (v [m/s], omega [rad/s]); the gait layer turns it into (f, gamma)."""
         self._cmd = (float(v), float(omega))
-        self._f_cmd, self._g_cmd = self.gait.invert(v, omega)
+        self._f_cmd, self._g_cmd = self.gait.invert(v, omega, self.tight_turn)
 
     def set_gait(self, f: float, gamma: float, ramp: bool = False) -> None:
         """Command the gait directly (open loop): frequency [Hz], offset [rad].

@@ -3,6 +3,7 @@ import math
 import pymunk
 import pytest
 
+from mobo.exceptions import ConfigError
 from mobo.plants import COLLISION_OBSTACLE, COLLISION_ROBOT, PLANTS, SHIPPED, Plant, calibrate
 from mobo.plants.gait import GaitModel, measure
 from mobo.plants.snake import SnakePlant
@@ -78,6 +79,28 @@ def test_inversion_clips_and_prioritises_turning():
     f, g = m.invert(0.01, -99.0)
     assert g == pytest.approx(-m.gamma_max) and f == pytest.approx(m.f_max)
     assert m.invert(float("nan"), float("inf"))[0] <= m.f_max
+
+
+def test_speed_priority_keeps_the_commanded_speed():
+    """With priority="speed" a too-tight turn keeps v and turns at v / min_turn_radius."""
+    m = SHIPPED
+    assert m.invert(0.0, 0.5, priority="speed") == (0.0, m.gamma_max)
+    v = 0.05
+    f, g = m.invert(v, -0.6, priority="speed")
+    vp, wp = m.predict(f, g)
+    assert g == -m.gamma_max
+    assert vp == pytest.approx(v)
+    assert wp == pytest.approx(-v / m.min_turn_radius)
+    # a feasible turn is the same under both priorities
+    assert m.invert(0.2, 0.3, priority="speed") == m.invert(0.2, 0.3)
+    with pytest.raises(ConfigError, match="^priority:"):
+        m.invert(0.1, 0.1, priority="both")
+
+
+def test_tight_turn_option_is_validated():
+    """An unknown tight_turn raises ConfigError naming the field."""
+    with pytest.raises(ConfigError, match="^tight_turn:"):
+        PLANTS.get("snake")(pymunk.Space(), tight_turn="spin")
 
 
 def test_calibrate_recovers_shipped_constants():
