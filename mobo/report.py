@@ -135,8 +135,10 @@ def _errbar(ax: Any, names: list[str], vals: list[float], cis: list[tuple[float,
             offset: float, label: str, color: str) -> None:
     x = np.arange(len(names)) + offset
     v = np.asarray(vals, float)
-    lo = v - np.asarray([c[0] for c in cis], float)
-    hi = np.asarray([c[1] for c in cis], float) - v
+    # an interval's end can sit a rounding error inside the estimate (Wilson at k = n gives
+    # 1 - 1e-16): matplotlib refuses negative error lengths
+    lo = np.maximum(0.0, v - np.asarray([c[0] for c in cis], float))
+    hi = np.maximum(0.0, np.asarray([c[1] for c in cis], float) - v)
     ax.bar(x, v, width=0.38, color=color, alpha=0.75, label=label)
     ax.errorbar(x, v, yerr=np.vstack((lo, hi)), fmt="none", ecolor="k", capsize=3, lw=1)
 

@@ -85,3 +85,17 @@ def test_report_command_reads_json_lines(tmp_path: Path, capsys):
     with pytest.raises(ConfigError):
         report([], tmp_path / "e")
     assert main(["report", str(empty), "--out", str(tmp_path / "e")]) == 2
+
+
+def test_figures_survive_intervals_at_the_ends(tmp_path: Path):
+    """All-success and all-fail groups (Wilson ends a rounding error past the rate) still plot."""
+    from mobo.report import success_figure
+
+    recs = []
+    for i in range(100):  # 100/100 and 0/100 give interval ends 1e-16 inside the estimate
+        for m, ok in (("iwgp", True), ("goal", False)):
+            recs.append({"scenario": "barn:0", "method": m, "guide": "astar", "seed": i,
+                         "success": ok, "collided": False, "timeout": not ok,
+                         "min_clearance_cm": 5.0, "score": 0.2 if ok else 0.0})
+    out = success_figure(recs, tmp_path / "s.png")
+    assert out.stat().st_size > 1000
