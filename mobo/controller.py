@@ -41,6 +41,10 @@ class RobotSpec:
         period: control period T [s].
         brake_max: braking deceleration used for admissibility [m/s^2];
             ``None`` means ``accel_max``.
+        min_turn_radius: tightest turn radius v / |omega| the robot can follow [m];
+            ``None`` or 0 (default): it can turn on the spot. A snake cannot: its gait
+            turns only while it travels, so a command tighter than this is not admissible
+            (``|omega| <= v / min_turn_radius``) and the controller never issues one.
 
     """
 
@@ -51,12 +55,22 @@ class RobotSpec:
     alpha_max: float
     period: float = 0.05
     brake_max: float | None = None
+    min_turn_radius: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if self.brake_max is not None:
             object.__setattr__(self, "brake_max", _positive("brake_max", self.brake_max))
+        if self.min_turn_radius is not None:
+            r = _positive("min_turn_radius", self.min_turn_radius, allow_zero=True)
+            object.__setattr__(self, "min_turn_radius", r if r > 0 else None)
+
+    def turn_limit(self, v: float) -> float:
+        """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``v / min_turn_radius`` if smaller."""
+        if self.min_turn_radius is None:
+            return self.omega_max
+        return min(self.omega_max, max(0.0, v) / self.min_turn_radius)
 
     @property
     def a_brake(self) -> float:
@@ -406,7 +420,9 @@ class Controller:
         ])
         best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
         w = window.w_hi if best > 0 else window.w_lo if best < 0 else 0.0
-        return window.v_lo, float(np.clip(w, window.w_lo, window.w_hi))
+        w = float(np.clip(w, window.w_lo, window.w_hi))
+        lim = self.robot.turn_limit(window.v_lo)  # a robot that cannot turn on the spot stops
+        return window.v_lo, float(min(max(w, -lim), lim))
 
     def step(self, obs: Observation) -> Command:
         """Decide the command for one control period.
@@ -644,7 +660,8 @@ class Controller:
         if not (math.isfinite(v) and math.isfinite(w)):
             v, w, status = 0.0, 0.0, "failed"
         vc = float(min(max(v, 0.0), spec.v_max))
-        wc = float(min(max(w, -spec.omega_max), spec.omega_max))
+        lim = spec.turn_limit(vc)  # v / min_turn_radius for a robot that must move to turn
+        wc = float(min(max(w, -lim), lim))
         if known is not None and (vc, wc) == (v, w) and self.behaviours is self.all_behaviours:
             sc_all, free = known  # already scored exactly (the pool's row)
         else:

@@ -65,9 +65,16 @@ def _linspace(a: float, b: float, n: int) -> np.ndarray:
 def admissible(cands: Candidates) -> np.ndarray:
     """Candidates that can brake before the obstacle on their arc: v <= sqrt(2 a_brake D).
 
+    With ``spec.min_turn_radius`` set, also the turn the robot can follow:
+    |omega| <= v / min_turn_radius.
+
     Returns:
         Boolean mask (K,).
 
     """
-    a = cands.situation.spec.a_brake
-    return cands.v <= np.sqrt(2.0 * a * cands.distance) + 1e-12
+    spec = cands.situation.spec
+    ok = cands.v <= np.sqrt(2.0 * spec.a_brake * cands.distance) + 1e-12
+    if spec.min_turn_radius is not None:
+        # a robot that turns only while travelling (a snake): |omega| <= v / r_min
+        ok &= np.abs(cands.omega) * spec.min_turn_radius <= np.maximum(cands.v, 0.0) + 1e-12
+    return ok

@@ -146,9 +146,11 @@ class SnakePlant:
             if not (math.isfinite(val) and val > 0):
                 raise ConfigError(name, f"must be > 0, got {val!r}")
         self.gait = SHIPPED if gait is None else gait
+        # a snake turns only while it travels: its tightest turn is the gait's (about 0.12 m)
         self.spec = RobotSpec(radius=radius, v_max=self.gait.v_max,
                               omega_max=self.gait.omega_max, accel_max=accel_max,
-                              alpha_max=alpha_max, period=period)
+                              alpha_max=alpha_max, period=period,
+                              min_turn_radius=self.gait.min_turn_radius)
         self.space = space
         self.n = n = int(n_links)
         self.L = L = float(link_length)
