@@ -28,16 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mobo.exceptions import ConfigError
+from mobo.sensors import to_frame
 
 Pose = tuple[float, float, float]
-
-
-def _frame(points_world: np.ndarray, pose: Pose) -> np.ndarray:
-    x, y, th = pose
-    c, s = math.cos(th), math.sin(th)
-    dx = points_world[:, 0] - x
-    dy = points_world[:, 1] - y
-    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
 
 
 @dataclass
@@ -135,7 +128,7 @@ class ObstacleMemory:
             xy, ts = xy[keep], ts[keep]
         # free-space clearing by the current rays
         if ts.size and self.clear_width > 0 and a.size:
-            rel = _frame(xy, (sx, sy, sth))  # x along the sensor heading
+            rel = to_frame(xy, (sx, sy, sth))  # x along the sensor heading
             ca, sa = np.cos(a), np.sin(a)
             along = rel[:, :1] * ca + rel[:, 1:] * sa  # (M, n)
             across = np.abs(-rel[:, :1] * sa + rel[:, 1:] * ca)
@@ -179,4 +172,4 @@ class ObstacleMemory:
             xy = xy[self._t < float(before)]
         if xy.shape[0] == 0:
             return np.zeros((0, 2))
-        return _frame(xy, frame_pose)
+        return to_frame(xy, frame_pose)
