@@ -517,7 +517,9 @@ class Controller:
             return self._finish(s, warm[0], warm[1], "fallback", t0, diag, pool.row(i0))
         cand = window.clip(res.v, res.omega)
         if self.solver_name == "grid":
-            return self._finish(s, cand[0], cand[1], "ok", t0, diag)
+            # the grid scored its answer exactly: reuse the scores unless the window clipped it
+            known = res.exact if res.exact is not None and cand == (res.v, res.omega) else None
+            return self._finish(s, cand[0], cand[1], "ok", t0, diag, known)
         # exact safeguard: the method's choice among the back end's command and the coarse
         # grid (so never worse than the best coarse candidate), then the exact polish
         j_nlp = pool.add([cand[0]], [cand[1]])[0]

@@ -87,6 +87,8 @@ class BackendResult:
         time: wall time in the back end [s].
         status: back-end status text.
         info: extra diagnostics.
+        exact: the exact (scores (n,), free distance [m]) of (v, omega) when the back end
+            scored it exactly (the grid does); the controller then does not score it again.
     """
 
     found: bool
@@ -96,6 +98,7 @@ class BackendResult:
     time: float = 0.0
     status: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    exact: tuple[np.ndarray, float] | None = None
 
 
 class Backend(ABC):

@@ -26,11 +26,12 @@ class GridBackend(Backend):
         pv, pw = problem.window.clip(problem.situation.v_prev, problem.situation.omega_prev)
         v = np.append(v, [problem.warm[0], pv])
         w = np.append(w, [problem.warm[1], pw])
-        i, _, _, _ = exact_select(self.config.method, problem.situation, v, w)
+        i, cands, scores, _ = exact_select(self.config.method, problem.situation, v, w)
         dt = time.perf_counter() - t0
         if i < 0:
             return BackendResult(False, time=dt, status="no admissible candidate")
-        return BackendResult(True, float(v[i]), float(w[i]), 0, dt, "ok", {"candidates": v.size})
+        return BackendResult(True, float(v[i]), float(w[i]), 0, dt, "ok", {"candidates": v.size},
+                             exact=(scores[i], float(cands.distance[i])))
 
 
 BACKENDS.add("grid", GridBackend)
