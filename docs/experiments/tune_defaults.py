@@ -59,12 +59,14 @@ def main() -> None:
     a = ap.parse_args()
     grid = json.loads(a.grid)
     keys = sorted(grid)
-    settings = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*(grid[k] for k in keys))]
+    settings = [dict(zip(keys, vals, strict=True))
+                for vals in itertools.product(*(grid[k] for k in keys))]
     names = a.scenarios.split(",") if a.scenarios else list_scenarios(tag="suite")
     jobs = [(n, st, s, a.method, a.plant) for st in settings for n in names for s in range(a.seeds)]
     with ProcessPoolExecutor(a.jobs) as ex:
         res = list(ex.map(one, jobs))
-    print("| setting | success | collisions | time to goal [s] | min clearance [cm] | smoothing [deg] | failures |")
+    print("| setting | success | collisions | time to goal [s] | min clearance [cm] "
+          "| smoothing [deg] | failures |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for st in settings:
         key = json.dumps(st, sort_keys=True)
@@ -72,10 +74,13 @@ def main() -> None:
         succ = np.mean([r["success"] for _, r in rs])
         col = sum(bool(r["collided"]) for _, r in rs)
         t = [r["time_s"] for _, r in rs if r["success"]]
-        cl = np.nanmin([r["min_clearance_cm"] if r["min_clearance_cm"] is not None else np.nan for _, r in rs])
+        cl = np.nanmin([r["min_clearance_cm"] if r["min_clearance_cm"] is not None else np.nan
+                        for _, r in rs])
         sm = np.mean([r["smoothing_deg"] for _, r in rs])
         fails = " ".join(f"{n}:{r['outcome']}" for n, r in rs if not r["success"])
-        print(f"| {key} | {succ:.2f} | {col} | {np.mean(t) if t else float('nan'):.1f} | {cl:.1f} | {sm:.2f} | {fails} |", flush=True)
+        tm = np.mean(t) if t else float("nan")
+        print(f"| {key} | {succ:.2f} | {col} | {tm:.1f} | {cl:.1f} | {sm:.2f} | {fails} |",
+              flush=True)
 
 
 if __name__ == "__main__":
