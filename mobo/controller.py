@@ -420,9 +420,8 @@ class Controller:
         ])
         best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
         w = window.w_hi if best > 0 else window.w_lo if best < 0 else 0.0
-        w = float(np.clip(w, window.w_lo, window.w_hi))
-        lim = self.robot.turn_limit(window.v_lo)  # a robot that cannot turn on the spot stops
-        return window.v_lo, float(min(max(w, -lim), lim))
+        # (_finish then applies the turn limit of a robot that cannot turn on the spot)
+        return window.v_lo, float(np.clip(w, window.w_lo, window.w_hi))
 
     def step(self, obs: Observation) -> Command:
         """Decide the command for one control period.
@@ -468,9 +467,10 @@ class Controller:
             return self._finish(s, v, w, "arrived", t0, diag)
         pv, pw = window.clip(*self._prev)
         if self.method.may_keep_previous:
-            # satisficing shortcut: score the previous command alone first. If the method
-            # keeps it, the coarse grid could not change the answer (the previous command is
+            # satisficing rule: score the previous command alone first. If the method keeps
+            # it, the coarse grid could not change the answer (the previous command is
             # admissible, so the grid is not "blocked"), and 106 exact candidates are saved.
+            # (Every method that can keep it says so in may_keep_previous.)
             prev = Candidates([pv], [pw], s)
             sc_prev = score(self.method.behaviours, prev)
             if self.method.keeps_previous(sc_prev[0], bool(admissible(prev)[0])):
@@ -484,8 +484,6 @@ class Controller:
             v, w = self._blocked(s, window)
             return self._finish(s, v, w, "blocked", t0, diag)
         pool = _Pool(self.method, s, cands, scores, ok)
-        if self.method.keeps_previous(scores[-1], bool(ok[-1])):
-            return self._finish(s, pv, pw, "satisficed", t0, diag, pool.row(len(vg) - 1))
         warm = (float(vg[i0]), float(wg[i0]))
         deadline = None if self.budget is None else t0 + self.budget
         if self.horizon > 1:

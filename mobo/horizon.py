@@ -85,7 +85,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,6 +93,9 @@ from mobo.behaviours import Clearance, Forward, Heading
 from mobo.exceptions import ConfigError
 from mobo.geometry import arc_pose, curvature, point_arc_distance, wrap_angle
 from mobo.situation import Candidates, Situation
+
+if TYPE_CHECKING:
+    from mobo.backends.ipopt import BuiltProgram
 
 #: Width [m] of the smooth "contact within this segment" step of the NLP clearance.
 SEGMENT_WIDTH = 0.002
@@ -358,20 +361,7 @@ def _unique_rows(v: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarr
 # ------------------------------------------------------------------------------------------
 # The NLP over the 2N controls
 # ------------------------------------------------------------------------------------------
-@dataclass
-class _Program:
-    solver: Any
-    bfun: Any  # (x, p) -> behaviour expressions
-    n_extra_x: int
-    n_extra_p: int
-    lbg: np.ndarray
-    ubg: np.ndarray
-    lbx_extra: np.ndarray
-    ubx_extra: np.ndarray
-    x0_extra: Any
-
-
-_CACHE: dict[Any, dict[str, _Program]] = {}
+_CACHE: dict[Any, dict[str, BuiltProgram]] = {}
 
 
 def _layout(behaviours: list[Any], P: int) -> list[tuple[str, int]]:
@@ -386,7 +376,7 @@ def _layout(behaviours: list[Any], P: int) -> list[tuple[str, int]]:
 
 
 def build_nlp(method: Any, spec: Any, L: float, N: int, P: int,
-              options: dict[str, Any]) -> dict[str, _Program]:
+              options: dict[str, Any]) -> dict[str, BuiltProgram]:
     """Build (or fetch from the cache) the plan NLP of every program of ``method``.
 
     Args:
@@ -403,6 +393,7 @@ def build_nlp(method: Any, spec: Any, L: float, N: int, P: int,
     """
     import casadi as ca
 
+    from mobo.backends.ipopt import BuiltProgram, symbolic_parameters
     from mobo.geometry import surrogate_point_distance
     from mobo.situation import SymbolicCandidate
 
@@ -412,13 +403,7 @@ def build_nlp(method: Any, spec: Any, L: float, N: int, P: int,
     behaviours = method.behaviours
     T, a = spec.period, spec.a_brake
     V, W, z = ca.SX.sym("v", N), ca.SX.sym("omega", N), ca.SX.sym("free")
-    params: dict[str, Any] = {}
-    pieces = []
-    for name, size in _layout(behaviours, P):
-        sym = ca.SX.sym(name, size)
-        params[name] = sym if size > 1 or name == "points" else sym[0]
-        pieces.append(sym)
-    p_shared = ca.vertcat(*pieces)
+    params, p_shared = symbolic_parameters(_layout(behaviours, P))
     xs, ys = params["points"][:P], params["points"][P:]
     # poses: exact arc per period, chord v T sinc(omega T / 2) at the mid-heading
     px, py, pth = [ca.SX(0)], [ca.SX(0)], [ca.SX(0)]
@@ -484,7 +469,7 @@ def build_nlp(method: Any, spec: Any, L: float, N: int, P: int,
         gg = ca.vertcat(*g, *prog.g)
         nlp = {"x": x, "f": prog.f, "g": gg, "p": p}
         solver = ca.nlpsol(f"mobo_horizon{N}_{method.name}_{name}", "ipopt", nlp, options)
-        out[name] = _Program(
+        out[name] = BuiltProgram(
             solver, ca.Function(f"hb_{name}", [x, p], [ca.vertcat(*b)]), xe.numel(), pe.numel(),
             np.concatenate([lbg, np.asarray(prog.lbg, float)]),
             np.concatenate([ubg, np.asarray(prog.ubg, float)]),

@@ -42,7 +42,9 @@ DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
 
 
 @dataclass
-class _Built:
+class BuiltProgram:
+    """One program's ``nlpsol`` and what a solve needs besides (shared with the horizon NLP)."""
+
     solver: Any
     bfun: Any  # (x, p) -> behaviour surrogate values
     n_extra_x: int
@@ -54,7 +56,7 @@ class _Built:
     x0_extra: Any
 
 
-_CACHE: dict[Any, dict[str, _Built]] = {}
+_CACHE: dict[Any, dict[str, BuiltProgram]] = {}
 
 
 def point_slots(max_points: int) -> list[int]:
@@ -101,6 +103,20 @@ def parameter_layout(config: BackendConfig, slots: int | None = None) -> list[tu
     return layout
 
 
+def symbolic_parameters(layout: list[tuple[str, int]]) -> tuple[dict[str, Any], Any]:
+    """SX symbols of a parameter layout: (name -> symbol, the stacked parameter vector).
+
+    Scalars (size 1, except ``points``) are given as their single element.
+    """
+    params: dict[str, Any] = {}
+    pieces = []
+    for name, size in layout:
+        sym = ca.SX.sym(name, size)
+        params[name] = sym if size > 1 or name == "points" else sym[0]
+        pieces.append(sym)
+    return params, ca.vertcat(*pieces)
+
+
 def shared_parameters(config: BackendConfig, s: Situation, points: np.ndarray,
                       slots: int) -> np.ndarray:
     """Numeric shared parameter vector for this cycle (``points`` parked into ``slots``)."""
@@ -115,7 +131,7 @@ def shared_parameters(config: BackendConfig, s: Situation, points: np.ndarray,
 
 
 def build(config: BackendConfig, plugin: str, options: dict[str, Any],
-          slots: int) -> dict[str, _Built]:
+          slots: int) -> dict[str, BuiltProgram]:
     """Build (or fetch from the cache) the nlpsol objects of every program, for ``slots`` points."""
     key = (plugin, config.method.key(), config.spec, config.sensing_range, slots,
            tuple(sorted((k, repr(v)) for k, v in options.items())))
@@ -123,13 +139,7 @@ def build(config: BackendConfig, plugin: str, options: dict[str, Any],
         return _CACHE[key]
     spec, L, P = config.spec, config.sensing_range, slots
     v, w, z = ca.SX.sym("v"), ca.SX.sym("omega"), ca.SX.sym("free")
-    params: dict[str, Any] = {}
-    pieces = []
-    for name, size in parameter_layout(config, P):
-        s = ca.SX.sym(name, size)
-        params[name] = s if size > 1 or name == "points" else s[0]
-        pieces.append(s)
-    p_shared = ca.vertcat(*pieces)
+    params, p_shared = symbolic_parameters(parameter_layout(config, P))
     pts = params["points"]
     xs, ys = pts[:P], pts[P:]
     g_shared = [2.0 * spec.a_brake * L * z - v * v]
@@ -150,7 +160,7 @@ def build(config: BackendConfig, plugin: str, options: dict[str, Any],
         bfun = ca.Function(f"b_{name}", [x, p], [ca.vertcat(*b)])
         lbg = np.concatenate([np.zeros(P), [0.0], np.asarray(prog.lbg, float)])
         ubg = np.concatenate([np.full(P, np.inf), [np.inf], np.asarray(prog.ubg, float)])
-        out[name] = _Built(solver, bfun, xe.numel(), pe.numel(), lbg, ubg,
+        out[name] = BuiltProgram(solver, bfun, xe.numel(), pe.numel(), lbg, ubg,
                            np.asarray(prog.lbx, float), np.asarray(prog.ubx, float), prog.x0)
     _CACHE[key] = out
     return out

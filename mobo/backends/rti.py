@@ -48,6 +48,7 @@ from mobo.backends.ipopt import (
     point_slots,
     relevant_points,
     shared_parameters,
+    symbolic_parameters,
 )
 from mobo.exceptions import ConfigError
 from mobo.geometry import surrogate_point_distance
@@ -120,13 +121,7 @@ def symbolic_programs(config: BackendConfig, slots: int) -> dict[str, SymProgram
     """
     spec, L, P = config.spec, config.sensing_range, slots
     v, w, z = ca.SX.sym("v"), ca.SX.sym("omega"), ca.SX.sym("free")
-    params: dict[str, Any] = {}
-    pieces = []
-    for name, size in parameter_layout(config, P):
-        s = ca.SX.sym(name, size)
-        params[name] = s if size > 1 or name == "points" else s[0]
-        pieces.append(s)
-    p_shared = ca.vertcat(*pieces)
+    params, p_shared = symbolic_parameters(parameter_layout(config, P))
     pts = params["points"]
     g_points: list[Any] = []
     if P:

@@ -114,8 +114,12 @@ class Method(ABC):
 
     @property
     def may_keep_previous(self) -> bool:
-        """Whether :meth:`keeps_previous` can ever say yes (the controller then checks it first)."""
-        return False
+        """Whether :meth:`keeps_previous` can ever say yes (the controller then checks it first).
+
+        True for any method that overrides :meth:`keeps_previous`; such a method may narrow
+        it further (IWGP: only with the satisficing rule).
+        """
+        return type(self).keeps_previous is not Method.keeps_previous
 
     def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
         """Whether the previous command (clipped to the window) is already this method's answer.
