@@ -9,6 +9,7 @@ the tables this produced.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mobo.exceptions import ConfigError
+from mobo.run import GUIDES, add_guide_argument
 
 #: The four decision methods of the paper, in Table 1 order.
 DEFAULT_METHODS = ("weighted", "hierarchical", "iwgp", "goal")
@@ -136,6 +138,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--per-scenario", action="store_true",
                         help="also print the scenario x method outcome matrix")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_guide_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -152,11 +155,15 @@ def run(args: argparse.Namespace) -> int:
     plant = None if args.plant == "scenario" else args.plant
     seeds = range(args.seed0, args.seed0 + args.seeds)
     jobs = make_jobs(scenarios, methods, seeds, plant, args.solver, args.time_limit)
+    if args.guide != "none":
+        jobs = [dataclasses.replace(j, options={**j.options, "guide": GUIDES[args.guide]})
+                for j in jobs]
     t0 = time.perf_counter()
     records = run_jobs(jobs, args.jobs, progress=not args.no_progress)
     wall = time.perf_counter() - t0
     print(f"# Table 1: {len(scenarios)} scenarios x {len(methods)} methods x {args.seeds} "
-          f"seed(s), plant {args.plant}, solver {args.solver}\n")
+          f"seed(s), plant {args.plant}, solver {args.solver}"
+          + ("" if args.guide == "none" else f", guide {args.guide}") + "\n")
     print(table1_markdown(records, extended=args.extended))
     if args.per_scenario:
         print()

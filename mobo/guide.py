@@ -157,13 +157,59 @@ class CostToGo:
                  resolution: float = RESOLUTION, gain: float = INFLATION_GAIN,
                  scale: float = INFLATION_SCALE,
                  inflated_factor: float = INFLATED_FACTOR) -> None:
-        self.grid = GridSpec.covering(bounds, resolution)
+        grid = GridSpec.covering(bounds, resolution)
+        dist = obstacle_distance(grid, circles, cap=float(radius) + 1.0)
+        self._build(grid, dist, goal, radius, gain, scale, inflated_factor)
+
+    @classmethod
+    def from_distance(cls, grid: GridSpec, distance: np.ndarray, goal: tuple[float, float], *,
+                      radius: float, gain: float = INFLATION_GAIN,
+                      scale: float = INFLATION_SCALE,
+                      inflated_factor: float = INFLATED_FACTOR,
+                      corner_cutting: bool = True) -> CostToGo:
+        """The field of a grid whose obstacle distance is already known.
+
+        Args:
+            grid: the grid.
+            distance: (nx, ny) distance [m] from every cell centre to the nearest obstacle
+                surface (<= 0 inside an obstacle), e.g. from :func:`obstacle_distance` or
+                an occupancy map (:class:`mobo.mapping.MapGuide`).
+            goal: goal position (x, y) [m].
+            radius: robot disc radius [m].
+            gain: clearance penalty gain.
+            scale: clearance penalty decay length [m].
+            inflated_factor: cost multiplier of cells where the robot disc overlaps an
+                obstacle.
+            corner_cutting: allow a diagonal move past a blocked orthogonal neighbour.
+                ``False`` suits maps whose obstacles are one cell thick (a scan map): a
+                diagonal line of blocked cells is then a wall, not a sieve.
+
+        Raises:
+            ConfigError: ``distance`` does not match the grid, or the goal lies outside the
+                grid or inside an obstacle.
+
+        """
+        d = np.asarray(distance, float)
+        if d.shape != tuple(grid.shape):
+            raise ConfigError("distance", f"shape {d.shape} does not match the grid "
+                                          f"{tuple(grid.shape)}")
+        self = cls.__new__(cls)
+        self._build(grid, d, goal, radius, gain, scale, inflated_factor, corner_cutting)
+        return self
+
+    def _build(self, grid: GridSpec, dist: np.ndarray, goal: tuple[float, float],
+               radius: float, gain: float, scale: float, inflated_factor: float,
+               corner_cutting: bool = True) -> None:
+        self.corner_cutting = bool(corner_cutting)
+        self.grid = grid
         self.radius = float(radius)
         self.goal = (float(goal[0]), float(goal[1]))
-        x0, y0, x1, y1 = bounds
+        x0, y0 = grid.origin
+        x1 = x0 + grid.resolution * grid.shape[0]
+        y1 = y0 + grid.resolution * grid.shape[1]
         if not (x0 <= self.goal[0] <= x1 and y0 <= self.goal[1] <= y1):
-            raise ConfigError("goal", f"{self.goal} is outside the guide's grid {bounds}")
-        dist = obstacle_distance(self.grid, circles, cap=self.radius + 1.0)
+            raise ConfigError("goal", f"{self.goal} is outside the guide's grid "
+                                      f"{(x0, y0, x1, y1)}")
         self.clearance = dist - self.radius
         step = 1.0 + float(gain) * np.exp(-np.maximum(self.clearance, 0.0) / float(scale))
         step = np.where(self.clearance < 0, step * float(inflated_factor), step)
@@ -185,6 +231,7 @@ class CostToGo:
         heap = [(0.0, s)]
         moves = [(di, dj, res * math.hypot(di, dj) * 0.5) for di, dj in _NEIGHBOURS]
         pop, push = heapq.heappop, heapq.heappush
+        cut = self.corner_cutting
         while heap:
             d, u = pop(heap)
             if d > dist[u]:
@@ -197,6 +244,9 @@ class CostToGo:
                     v = a * ny + b
                     sv = step[v]
                     if sv == math.inf:
+                        continue
+                    if not cut and di and dj and (step[a * ny + j] == math.inf
+                                                  or step[i * ny + b] == math.inf):
                         continue
                     nd = d + half * (su + sv)
                     if nd < dist[v]:

@@ -152,7 +152,10 @@ def episode_record(ep: Any) -> dict[str, Any]:
     time = float(ep.end_time)
     rec: dict[str, Any] = {
         "scenario": ep.scenario, "method": ep.method, "plant": ep.plant, "seed": int(ep.seed),
-        "solver": ep.solver, "outcome": ep.outcome, "success": ep.outcome == "success",
+        "solver": ep.solver,
+        "guide": (None if not (ep.options or {}).get("guide") else
+                  str(ep.options["guide"].get("engage", "always"))),
+        "outcome": ep.outcome, "success": ep.outcome == "success",
         "collided": bool(ep.contacts), "stuck": ep.outcome == "stuck",
         "time_s": time, "time_to_goal_s": time if ep.outcome == "success" else None,
         "min_clearance_cm": _finite(100.0 * min_clearance(ep)),

@@ -77,6 +77,12 @@ def _path_axes(ax: Any, ep: Any, color: str = "tab:red", outline_every: float = 
                 next_t = t + outline_every
         _draw_outline(ax, ep.outlines[-1][1], color, lw=1.2, alpha=0.9)
     ax.plot(ep.pose[:, 0], ep.pose[:, 1], color=color, lw=1.5, label=label)
+    targets = getattr(ep, "targets", None)
+    if scene and targets is not None and len(targets):
+        # the guide's waypoints (the heading behaviour's target), one dot per second
+        step = max(1, int(round(1.0 / ep.period)))
+        ax.plot(targets[::step, 0], targets[::step, 1], ".", color="tab:purple", ms=3,
+                alpha=0.7, label="guide waypoint" if label is None else None)
     for c in ep.contacts:
         ax.plot(c.x, c.y, "kx", ms=7, mew=2)
     ax.set_aspect("equal")

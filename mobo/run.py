@@ -24,6 +24,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="robot outline interval in the figure [s] (default: %(default)s)")
     parser.add_argument("--json", metavar="OUT", default=None,
                         help="write the full episode (trajectory, commands, ...) as JSON")
+    add_guide_argument(parser)
+
+
+#: ``--guide`` values: the paper's reactive controller, or the scan-map guide
+#: (:mod:`mobo.mapping`) from the start or once the robot stalls.
+GUIDES: dict[str, object] = {"none": False, "map": True, "map-stalled": {"engage": "stalled"}}
+
+
+def add_guide_argument(parser: argparse.ArgumentParser) -> None:
+    """The ``--guide`` option shared by ``mobo run`` and ``mobo compare``."""
+    parser.add_argument("--guide", choices=sorted(GUIDES), default="none",
+                        help="heading target: 'none' = the goal (the paper's reactive "
+                             "controller), 'map' = a waypoint on the shortest path of the "
+                             "map built from the robot's scans, 'map-stalled' = the goal "
+                             "until progress stalls, then the map (default: %(default)s)")
 
 
 def summary(ep: object, rec: dict) -> str:
@@ -33,7 +48,7 @@ def summary(ep: object, rec: dict) -> str:
 
     lines = [
         f"{rec['scenario']}: method {rec['method']}, plant {rec['plant']}, seed {rec['seed']}, "
-        f"solver {rec['solver']}",
+        f"solver {rec['solver']}" + (f", guide {rec['guide']}" if rec.get("guide") else ""),
         f"  outcome        {rec['outcome']} at {rec['time_s']:.2f} s "
         f"(goal distance {rec['goal_distance_m']:.3f} m, {rec['steps']} cycles)",
         f"  A_bz           {f(rec['min_clearance_cm'], '{:.2f}')} cm (smallest clearance)",
@@ -55,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
     record = bool(args.plot or args.gif or args.json)
     ep = simulate(args.scenario, method=args.method, plant=args.plant, seed=args.seed,
-                  solver=args.solver, record=record, time_limit=args.time_limit)
+                  solver=args.solver, record=record, time_limit=args.time_limit,
+                  guide=GUIDES[args.guide])
     rec = episode_record(ep)
     print(summary(ep, rec))
     if args.plot:

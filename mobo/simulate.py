@@ -30,6 +30,7 @@ import numpy as np
 
 from mobo.controller import Controller, Observation
 from mobo.exceptions import ConfigError
+from mobo.mapping import MapGuide
 from mobo.memory import ObstacleMemory
 from mobo.plants import COLLISION_OBSTACLE, COLLISION_ROBOT, PLANTS
 from mobo.scenario import Scenario, build_world, load_scenario
@@ -62,20 +63,34 @@ CLEARANCE_ASPIRATION: dict[str, float] = {"cylinder": 0.5, "snake": 0.7}
 INSIDE_MARGIN = 0.01
 
 
-def default_behaviours(plant: str = "cylinder") -> list[Any]:
+#: Heading shape with the scan-map guide on (``simulate(guide=...)``), per plant. The guide's
+#: waypoint is a metre ahead on the path, so a heading error of 59 deg (the reactive band) lets
+#: the cylinder keep turning past it and orbit; aspiration 0.9 with beta 60 deg satisfies
+#: within 20 deg (the BARN setting, docs/barn.md). The snake keeps the reactive shape: its turn
+#: rate lags the command and a 20 deg band makes it weave into obstacles (docs/results.md,
+#: "Acceptance").
+GUIDED_HEADING: dict[str, dict[str, float]] = {
+    "cylinder": {"aspiration": 0.9, "beta": math.radians(60.0)},
+}
+
+
+def default_behaviours(plant: str = "cylinder", guided: bool = False) -> list[Any]:
     """The paper's three behaviours with the closed loop's heading shape for ``plant``.
 
     Every weight interval and the forward and heading aspiration levels are the library
     defaults (forward [0, 0.1], 0.5; heading [0, 0.4], 0.7; clearance [0, 1]); the heading
     uses :data:`HEADING_HORIZON` and :data:`HEADING_BETA`, the clearance aspiration
-    :data:`CLEARANCE_ASPIRATION`.
+    :data:`CLEARANCE_ASPIRATION`. With ``guided`` the heading's aspiration and width come
+    from :data:`GUIDED_HEADING` where the plant has an entry.
     """
     from mobo.behaviours import Clearance, Forward, Heading
 
     horizon = HEADING_HORIZON.get(plant, HEADING_HORIZON["cylinder"])
     aspiration = CLEARANCE_ASPIRATION.get(plant, CLEARANCE_ASPIRATION["cylinder"])
-    return [Forward(), Heading(horizon=horizon, beta=HEADING_BETA),
-            Clearance(aspiration=aspiration)]
+    heading: dict[str, float] = {"beta": HEADING_BETA}
+    if guided:
+        heading.update(GUIDED_HEADING.get(plant, {}))
+    return [Forward(), Heading(horizon=horizon, **heading), Clearance(aspiration=aspiration)]
 
 
 #: Controller options used for a plant unless the caller overrides them (docs/metrics.md).
@@ -136,6 +151,50 @@ def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None) -> Obstac
             raise ConfigError("memory", f"unknown parameter in {sorted(memory)}: {e}") from e
     raise ConfigError("memory", f"must be True, False, None, a dict or an ObstacleMemory, "
                                 f"got {memory!r}")
+
+
+#: Parameters of the scan-map guide (:class:`~mobo.mapping.MapGuide`) used unless the caller
+#: passes ``guide=`` as a dict (docs/metrics.md, "Closed-loop settings").
+GUIDE_DEFAULTS: dict[str, Any] = {}
+
+
+def make_guide(guide: bool | dict[str, Any] | MapGuide | None, outlines: Any,
+               start: tuple[float, float], goal: tuple[float, float],
+               radius: float) -> MapGuide | None:
+    """The scan-map guide of an episode from ``simulate``'s ``guide`` argument.
+
+    Args:
+        guide: ``True`` (:data:`GUIDE_DEFAULTS`), a dict of :class:`~mobo.mapping.MapGuide`
+            parameters merged over them, a ``MapGuide`` (reset and used as is), or
+            ``False``/``None`` (the paper's reactive controller: the goal is the target).
+        outlines: the world's obstacle outlines (their extent bounds the map).
+        start: start (x, y) [m].
+        goal: goal (x, y) [m].
+        radius: the controller's robot radius [m] (the map's inflation).
+
+    Raises:
+        ConfigError: any other value, or a bad guide parameter.
+
+    """
+    if guide is None or guide is False:
+        return None
+    if isinstance(guide, MapGuide):
+        guide.reset()
+        return guide
+    if guide is True:
+        guide = {}
+    if isinstance(guide, dict):
+        params = {**GUIDE_DEFAULTS, **guide}
+        known = {f.name for f in dataclasses.fields(MapGuide) if f.init} - {"bounds", "goal"}
+        known.add("pad")
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise ConfigError("guide", f"unknown parameter {unknown[0]!r}; known: "
+                                       f"{', '.join(sorted(known))}")
+        return MapGuide.around([_outline_tuple(o) for o in outlines], start, goal,
+                               params.pop("radius", radius), **params)
+    raise ConfigError("guide", f"must be True, False, None, a dict or a MapGuide, "
+                               f"got {guide!r}")
 
 
 def project_inside(points: np.ndarray, distance: float) -> np.ndarray:
@@ -216,11 +275,14 @@ class Episode:
         obstacles: obstacle outlines at t = 0, as ``(kind, xy, radius, moving)``
             (only with ``record=True``).
         markers: (label, x, y) figure markers of the scenario.
+        targets: (N, 2) the guide's waypoints [m] (world frame) when ``guide`` was on, else
+            (0, 2): the heading behaviour's target in each period.
         options: the simulation options used (for the record).
         timing: wall time [s] spent in the loop's parts: ``sensor`` (read and frame
-            change), ``controller`` (``step``), ``physics`` (plant substeps, moving
-            obstacles, ``space.step``), ``record`` (pose, clearance, outlines, end tests)
-            and ``total`` (the whole episode including set-up).
+            change), ``guide`` (map update and waypoint, 0 without a guide),
+            ``controller`` (``step``), ``physics`` (plant substeps, moving obstacles,
+            ``space.step``), ``record`` (pose, clearance, outlines, end tests) and
+            ``total`` (the whole episode including set-up).
 
     """
 
@@ -257,6 +319,7 @@ class Episode:
     moving_outlines: list[tuple[float, list[tuple[str, Any, float, bool]]]] = field(
         default_factory=list)
     markers: list[tuple[str, float, float]] = field(default_factory=list)
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     options: dict[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
 
@@ -296,7 +359,7 @@ class Episode:
             "weights": {k: v.tolist() for k, v in self.weights.items()},
             "scores": {k: v.tolist() for k, v in self.scores.items()},
             "status": list(self.status), "decision_time": self.decision_time.tolist(),
-            "n_points": self.n_points.tolist(),
+            "n_points": self.n_points.tolist(), "targets": self.targets.tolist(),
             "contacts": [dataclasses.asdict(c) for c in self.contacts],
             "markers": [list(m) for m in self.markers], "options": dict(self.options),
             "timing": dict(self.timing),
@@ -328,7 +391,9 @@ class Episode:
             end_time=float(d["end_time"]), goal_distance=float(d["goal_distance"]),
             outlines=[(t, o) for t, o in d.get("outlines", [])],
             obstacles=[(k, np.asarray(xy), r, m) for k, xy, r, m in d.get("obstacles", [])],
-            markers=[tuple(m) for m in d.get("markers", [])], options=dict(d.get("options", {})),
+            markers=[tuple(m) for m in d.get("markers", [])],
+            targets=np.asarray(d.get("targets", []), float).reshape(-1, 2),
+            options=dict(d.get("options", {})),
             timing=dict(d.get("timing", {})),
         )
 
@@ -365,6 +430,7 @@ def simulate(
     world_seed: int | None = None,
     inside_margin: float | None = INSIDE_MARGIN,
     memory: bool | dict[str, Any] | ObstacleMemory | None = False,
+    guide: bool | dict[str, Any] | MapGuide | None = False,
 ) -> Episode:
     """Run one closed-loop episode.
 
@@ -400,6 +466,11 @@ def simulate(
             current robot frame. ``True`` uses :data:`MEMORY_DEFAULTS`; ``False`` (the
             default: it did not change the issue-3 acceptance, docs/results.md) reads
             the sensor alone.
+        guide: a guide built from the robot's own scans (:func:`make_guide`,
+            :mod:`mobo.mapping`): the heading behaviour's target becomes a look-ahead
+            waypoint on the shortest path of the map seen so far instead of the goal, and
+            the default behaviours use :data:`GUIDED_HEADING`. ``False`` (the default) is
+            the paper's reactive controller.
 
     Returns:
         The :class:`Episode`.
@@ -438,10 +509,14 @@ def simulate(
     if mem is not None and not (hasattr(sensor, "scan") and hasattr(sensor, "angles")):
         raise ConfigError("memory", f"sensor {scn.sensor.kind!r} has no scan(); pass "
                                     "memory=False")
+    gd = make_guide(guide, world.obstacles_outline(0.0), scn.start[:2], scn.goal, spec.radius)
+    if gd is not None and not (hasattr(sensor, "scan") and hasattr(sensor, "angles")):
+        raise ConfigError("guide", f"sensor {scn.sensor.kind!r} has no scan(); pass "
+                                   "guide=False")
 
     opts = {**PLANT_CONTROLLER_DEFAULTS.get(scn.plant, {}), **(controller_options or {})}
     if "behaviours" not in opts:
-        opts["behaviours"] = default_behaviours(scn.plant)
+        opts["behaviours"] = default_behaviours(scn.plant, guided=gd is not None)
     if "method_options" not in opts and method in METHOD_OPTIONS:
         opts["method_options"] = dict(METHOD_OPTIONS[method])
     # no wall-clock budget in simulation: the same seed must give the same episode
@@ -478,6 +553,7 @@ def simulate(
     status: list[str] = []
     dtimes: list[float] = []
     npts: list[int] = []
+    targets: list[tuple[float, float]] = []
     outlines: list[tuple[float, Any]] = []
     moving_outlines: list[tuple[float, Any]] = []
     if record:
@@ -494,26 +570,38 @@ def simulate(
         n_max = 0
         outcome = "success"
     clk = time.perf_counter
-    t_sensor = t_ctrl = t_phys = t_rec = 0.0
+    t_sensor = t_ctrl = t_phys = t_rec = t_guide = 0.0
     for k in range(n_max):
         c0 = clk()
         clock["step"] = k
         pose = robot.pose()
         sp = robot.sensor_pose()
-        if mem is None:
+        if mem is None and gd is None:
             pts = sensor.read(space, sp, pose)
         else:
             ranges = sensor.scan(space, sp)
             pts = sensor.to_points(ranges, sp, pose)
-            mem.update(t, sp, sensor.angles, ranges)
-            old = mem.points(pose, before=t)
-            if old.shape[0]:
-                pts = np.vstack((pts, old))
+            if mem is not None:
+                mem.update(t, sp, sensor.angles, ranges)
+                old = mem.points(pose, before=t)
+                if old.shape[0]:
+                    pts = np.vstack((pts, old))
+            if gd is not None:
+                g0 = clk()
+                gd.update(t, sp, sensor.angles, ranges)
+                t_guide += clk() - g0
         if inside_margin is not None:
             pts = project_inside(pts, spec.radius + inside_margin)
         x, y, th = pose
         c, s = math.cos(th), math.sin(th)
-        dx, dy = gx - x, gy - y
+        if gd is None:
+            tx, ty = gx, gy
+        else:
+            g0 = clk()
+            tx, ty = gd.waypoint(pose)
+            t_guide += clk() - g0
+            targets.append((float(tx), float(ty)))
+        dx, dy = tx - x, ty - y
         goal = (c * dx + s * dy, -s * dx + c * dy)
         v_m, w_m = robot.velocity()
         c1 = clk()
@@ -591,20 +679,23 @@ def simulate(
         obstacles=[_outline_tuple(o) for o in world.obstacles_outline(0.0)] if record else [],
         moving_outlines=moving_outlines,
         markers=[(m.label, m.x, m.y) for m in scn.markers],
+        targets=np.asarray(targets, float).reshape(-1, 2),
         options={"controller": {k: v for k, v in opts.items()
                                 if k != "behaviours" and _jsonable(v)},
                  "plant_params": {k: v for k, v in scn.plant_params.items() if _jsonable(v)},
                  "stop_on_contact": stop_on_contact, "stuck_time": stuck_time,
                  "stuck_distance": stuck_distance, "world_seed": world.seed,
                  "inside_margin": inside_margin,
+                 "guide": None if gd is None else {**gd.params(), "plans": gd.plans,
+                                                   "engaged_at": gd.engaged_at},
                  "memory": (None if mem is None else
                             {k: getattr(mem, k) for k in ("duration", "cell", "max_points",
                                                           "max_range", "keep_radius",
                                                           "clear_width", "clear_margin")}),
                  "behaviours": [str(b.key()) for b in getattr(ctrl, "behaviours", [])]},
     )
-    ep.timing = {"sensor": t_sensor, "controller": t_ctrl, "physics": t_phys, "record": t_rec,
-                 "total": time.perf_counter() - t_start}
+    ep.timing = {"sensor": t_sensor - t_guide, "guide": t_guide, "controller": t_ctrl,
+                 "physics": t_phys, "record": t_rec, "total": time.perf_counter() - t_start}
     return ep
 
 
