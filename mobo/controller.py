@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
+import time
+import types
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -184,6 +187,23 @@ class FaultModel:
         return tuple(int(i) for i in np.flatnonzero(self._rng.random(n) < p))
 
 
+@functools.cache
+def _late() -> Any:
+    """Names from modules that import this one, bound once, on first use.
+
+    mobo.situation, mobo.window and mobo.backends.base import :class:`RobotSpec` from here,
+    so they cannot be imported at the top; an ``import`` statement in :meth:`Controller.step`
+    would cost about a microsecond each, every cycle.
+    """
+    from mobo.backends.base import BackendResult, Problem, exact_select, score
+    from mobo.situation import Candidates, Situation
+    from mobo.window import Window, admissible
+
+    return types.SimpleNamespace(
+        BackendResult=BackendResult, Problem=Problem, exact_select=exact_select, score=score,
+        Candidates=Candidates, Situation=Situation, Window=Window, admissible=admissible)
+
+
 #: Statuses a command can carry (see docs/formulation.md, section 7).
 STATUSES = ("ok", "satisficed", "arrived", "blocked", "fallback", "late", "faulted", "failed")
 
@@ -320,6 +340,9 @@ class Controller:
         if len(set(names)) != len(names):
             raise ConfigError("behaviours", f"names must be unique, got {names}")
         self.all_behaviours = list(self.behaviours)
+        # the list object of the full engine: while ``self.behaviours is`` it, every behaviour
+        # is active in ``all_behaviours`` order, so a score row of the method applies as is
+        self._full_behaviours = self.behaviours
         self.method_name = method
         self._method_options = dict(method_options or {})
         self.method = METHODS.get(method)(self.behaviours, **self._method_options)
@@ -387,7 +410,7 @@ class Controller:
 
     # ------------------------------------------------------------------------------------------
     def _situation(self, obs: Observation) -> tuple[Any, int]:
-        from mobo.situation import Situation
+        Situation = _late().Situation  # noqa: N806 - the class
 
         pts, dropped = as_points(obs.points)
         goal = np.asarray(obs.goal, dtype=float).reshape(-1)
@@ -439,11 +462,9 @@ class Controller:
             ConfigError: the observation is malformed (non-finite goal or velocity, wrong shape).
 
         """
-        import time
-
-        from mobo.backends.base import Problem, exact_select, score
-        from mobo.situation import Candidates
-        from mobo.window import Window, admissible
+        lz = _late()
+        Problem, exact_select, score = lz.Problem, lz.exact_select, lz.score  # noqa: N806
+        Candidates, Window, admissible = lz.Candidates, lz.Window, lz.admissible  # noqa: N806
 
         t0 = time.perf_counter()
         s, dropped = self._situation(obs)
@@ -477,8 +498,7 @@ class Controller:
                 return self._finish(s, pv, pw, "satisficed", t0, diag,
                                     (sc_prev[0], float(prev.distance[0])))
         # exact coarse grid: warm start, admissibility check and the NLP's safeguard
-        vg, wg = window.grid(*self.warm_grid)
-        vg, wg = np.append(vg, pv), np.append(wg, pw)
+        vg, wg = window.grid(*self.warm_grid, (pv,), (pw,))
         i0, cands, scores, ok = exact_select(self.method, s, vg, wg)
         if i0 < 0:
             v, w = self._blocked(s, window)
@@ -544,8 +564,6 @@ class Controller:
         Returns:
             The pool index of the polished command.
         """
-        import time
-
         hv = (window.v_hi - window.v_lo) / (2 * (self.warm_grid[0] - 1))
         hw = (window.w_hi - window.w_lo) / (2 * (self.warm_grid[1] - 1))
         scales = 0.5 ** np.arange(POLISH_LEVELS)
@@ -623,9 +641,7 @@ class Controller:
             ends, later steps answer without the back end, also ``late``).
 
         """
-        import time
-
-        from mobo.backends.base import BackendResult
+        BackendResult = _late().BackendResult  # noqa: N806 - the class
 
         def call() -> Any:
             try:
@@ -651,10 +667,7 @@ class Controller:
     def _finish(self, s: Any, v: float, w: float, status: str, t0: float,
                 diag: dict[str, Any],
                 known: tuple[np.ndarray, float] | None = None) -> Command:
-        import time
-
-        from mobo.backends.base import score
-        from mobo.situation import Candidates
+        lz = _late()
 
         spec = self.robot
         if not (math.isfinite(v) and math.isfinite(w)):
@@ -662,15 +675,18 @@ class Controller:
         vc = float(min(max(v, 0.0), spec.v_max))
         lim = spec.turn_limit(vc)  # v / min_turn_radius for a robot that must move to turn
         wc = float(min(max(w, -lim), lim))
-        if known is not None and (vc, wc) == (v, w) and self.behaviours is self.all_behaviours:
+        if known is not None and (vc, wc) == (v, w) and self.behaviours is self._full_behaviours:
             sc_all, free = known  # already scored exactly (the pool's row)
         else:
-            c = Candidates([vc], [wc], s)
-            sc_all, free = score(self.all_behaviours, c)[0], float(c.distance[0])
+            c = lz.Candidates([vc], [wc], s)
+            sc_all, free = lz.score(self.all_behaviours, c)[0], float(c.distance[0])
         v, w = vc, wc
         active = [b.name for b in self.behaviours]
         names = [b.name for b in self.all_behaviours]
-        sc = np.array([sc_all[names.index(n)] for n in active])
+        if self.behaviours is self._full_behaviours:
+            sc = np.array(sc_all, dtype=float)  # every behaviour is active, in this order
+        else:
+            sc = np.array([sc_all[names.index(n)] for n in active])
         if status == "ok" and self.method_name == "iwgp" and getattr(self.method, "satisfice",
                                                                      False):
             if bool((sc >= self.method.g - 1e-9).all()):
