@@ -71,6 +71,34 @@ class NLPResult:
 Run = Callable[[str, tuple[float, float], np.ndarray | None], NLPResult]
 
 
+def lexmin(primary: np.ndarray, secondary: Callable[[], np.ndarray]) -> int:
+    """Position of the lexicographic minimum of (primary, secondary), the first among equals.
+
+    The same index as ``np.lexsort((secondary(), primary))[0]`` without sorting: the
+    minima of ``primary``, then the first minimum of ``secondary`` among them.
+    ``secondary`` is only called when ``primary`` has a tie at its minimum. Where NaN
+    makes ``min`` and the sort disagree, it falls back to ``np.lexsort``.
+
+    Args:
+        primary: (K,) first key, K >= 1.
+        secondary: returns the (K,) second key.
+
+    Returns:
+        An index into the keys.
+    """
+    m = primary.min()
+    if m != m:  # a NaN: lexsort orders NaN last, min returns it
+        return int(np.lexsort((secondary(), primary))[0])
+    tie = np.flatnonzero(primary == m)
+    if tie.size == 1:
+        return int(tie[0])
+    sec = secondary()[tie]
+    j = int(sec.argmin())
+    if sec[j] != sec[j]:  # a NaN among the ties (argmin returns the first NaN)
+        return int(np.lexsort((secondary(), primary))[0])
+    return int(tie[j])
+
+
 class Method(ABC):
     """Base class of a decision method over any number of behaviours."""
 
@@ -109,8 +137,7 @@ class Method(ABC):
         if idx.size == 0:
             return -1
         loss = np.round(self.loss(scores[idx]), 12)
-        order = np.lexsort((self.tiebreak(scores, cands)[idx], loss))
-        return int(idx[order[0]])
+        return int(idx[lexmin(loss, lambda: self.tiebreak(scores, cands)[idx])])
 
     @property
     def may_keep_previous(self) -> bool:

@@ -28,14 +28,15 @@ import numpy as np
 
 from mobo.behaviours.base import Behaviour
 from mobo.exceptions import ConfigError
-from mobo.methods.base import METHODS, Method, NLPResult, Program, Run
+from mobo.methods.base import METHODS, Method, NLPResult, Program, Run, lexmin
 from mobo.situation import Candidates, Situation, SymbolicCandidate
 
 #: Below this worst-case deviation every aspiration counts as met.
 SATISFIED_TOL = 1e-6
 
 
-def worst_case_weights(keys: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def worst_case_weights(keys: np.ndarray, lo: Sequence[float] | np.ndarray,
+                       hi: Sequence[float] | np.ndarray) -> np.ndarray:
     """Maximiser of sum_i w_i keys_i over W = {lo <= w <= hi, sum w = 1} (greedy water-filling).
 
     Ties (equal keys) share their mass in proportion to their free capacity, so
@@ -43,7 +44,7 @@ def worst_case_weights(keys: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.n
 
     Args:
         keys: (n,) values to weight.
-        lo: lower weight bounds (n,).
+        lo: lower weight bounds (n,) (an array or a list of floats).
         hi: upper weight bounds (n,).
 
     Returns:
@@ -79,6 +80,24 @@ def worst_case_value(d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarra
     before = np.cumsum(cap, axis=1) - cap
     alloc = np.clip(rem - before, 0.0, cap)
     return d @ lo + (alloc * ds).sum(axis=1)
+
+
+def row_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=1)`` of a (K, m) array with few columns: m - 1 column-wise maxima.
+
+    The same values (a maximum is exact; NaN propagates), up to the sign of a zero that
+    ties with another zero, several times faster than numpy's short-row reduction.
+    """
+    if a.ndim != 2 or a.shape[1] == 0 or a.shape[1] > ROW_MAX_COLUMNS:
+        return a.max(axis=1)
+    out = a[:, 0].copy()
+    for j in range(1, a.shape[1]):
+        np.maximum(out, a[:, j], out=out)
+    return out
+
+
+#: Widest array :func:`row_max` reduces column by column (beyond, numpy's reduction).
+ROW_MAX_COLUMNS = 16
 
 
 def polytope_vertices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
@@ -123,6 +142,8 @@ class IWGP(Method):
         # the inner max of a linear function over W is attained at a vertex: one small
         # matrix product instead of the sort-based water-filling (same value to 1e-16)
         self._vertices = polytope_vertices(self.lo, self.hi)
+        # the bounds as Python floats for worst_case_weights (its arithmetic is in floats)
+        self._lo_list, self._hi_list = self.lo.tolist(), self.hi.tolist()
 
     def key(self) -> tuple[Any, ...]:
         """Include the satisficing flag."""
@@ -137,7 +158,7 @@ class IWGP(Method):
         d = self.deviations(scores)
         if self._vertices is None:
             return worst_case_value(d, self.lo, self.hi)
-        return (d @ self._vertices.T).max(axis=1)
+        return row_max(d @ self._vertices.T)
 
     def select(self, scores: np.ndarray, ok: np.ndarray, cands: Candidates) -> int:
         """Min worst case; among satisfactory commands (loss 0) the nearest previous one."""
@@ -146,9 +167,8 @@ class IWGP(Method):
             return -1
         loss = self.loss(scores[idx])
         if self.satisfice:
-            loss = np.where(loss <= SATISFIED_TOL, 0.0, loss)
-        order = np.lexsort((self.tiebreak(scores, cands)[idx], np.round(loss, 12)))
-        return int(idx[order[0]])
+            loss[loss <= SATISFIED_TOL] = 0.0  # (loss is a fresh array)
+        return int(idx[lexmin(np.round(loss, 12), lambda: self.tiebreak(scores, cands)[idx])])
 
     @property
     def may_keep_previous(self) -> bool:
@@ -163,7 +183,7 @@ class IWGP(Method):
         """The maximising weighting at the command; ties broken by the largest shortfall 1 - b."""
         d = self.deviations(scores[None])[0]
         keys = d + 1e-6 * (1.0 - scores)
-        return worst_case_weights(keys, self.lo, self.hi)
+        return worst_case_weights(keys, self._lo_list, self._hi_list)
 
     def programs(self, b: list[Any], sym: SymbolicCandidate) -> dict[str, Program]:
         """``minmax`` (the LP-dual epigraph) and ``satisfice`` (nearest previous command)."""
