@@ -184,10 +184,27 @@ def arc_pose(v: ArrayLike, omega: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, 
 
 
 def wrap_angle(a: ArrayLike) -> np.ndarray:
-    """Wrap angles to (-pi, pi] [rad]."""
+    """Wrap angles to (-pi, pi] [rad] (returns a new array)."""
     a = np.asarray(a, float)
-    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
-    return np.where(w == -np.pi, np.pi, w)
+    t = a + np.pi
+    if t.ndim == 0 or t.size == 0:
+        w = np.mod(t, _TWO_PI) - np.pi
+        return np.where(w == -np.pi, np.pi, w)
+    lo, hi = t.min(), t.max()
+    if lo >= 0.0 and hi < _TWO_PI:
+        # every t in [0, 2 pi): np.mod(t, 2 pi) is t itself, exactly; t - pi is monotone, so
+        # only the smallest t can round to -pi
+        t -= np.pi
+        if lo - np.pi == -np.pi:
+            t[t == -np.pi] = np.pi
+        return t
+    np.mod(t, _TWO_PI, out=t)
+    t -= np.pi
+    t[t == -np.pi] = np.pi
+    return t
+
+
+_TWO_PI = 2.0 * np.pi
 
 
 #: Width [m] of the smooth step that replaces the hit / no-hit switch in the surrogate.

@@ -45,12 +45,12 @@ class Situation:
     sensing_range: float
     extra: dict[str, Any] = field(default_factory=dict)
 
-    @property
+    @cached_property
     def theta_target(self) -> float:
-        """Goal bearing in the robot frame [rad], in (-pi, pi]."""
+        """Goal bearing in the robot frame [rad], in (-pi, pi] (computed once)."""
         return math.atan2(float(self.goal[1]), float(self.goal[0]))
 
-    @property
+    @cached_property
     def goal_distance(self) -> float:
         """Distance to the goal [m]."""
         return math.hypot(float(self.goal[0]), float(self.goal[1]))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,8 +25,8 @@ class Window:
         """The window around the measured (v [m/s], omega [rad/s]), inside the absolute limits."""
         dv = spec.accel_max * spec.period
         dw = spec.alpha_max * spec.period
-        v = float(np.clip(v, 0.0, spec.v_max))
-        omega = float(np.clip(omega, -spec.omega_max, spec.omega_max))
+        v = clip_scalar(float(v), 0.0, spec.v_max)
+        omega = clip_scalar(float(omega), -spec.omega_max, spec.omega_max)
         return cls(
             max(0.0, v - dv), min(spec.v_max, v + dv),
             max(-spec.omega_max, omega - dw), min(spec.omega_max, omega + dw),
@@ -36,14 +37,40 @@ class Window:
         return (float(min(max(v, self.v_lo), self.v_hi)),
                 float(min(max(omega, self.w_lo), self.w_hi)))
 
-    def grid(self, nv: int, nw: int) -> tuple[np.ndarray, np.ndarray]:
+    def grid(self, nv: int, nw: int, extra_v: Sequence[float] = (),
+             extra_w: Sequence[float] = ()) -> tuple[np.ndarray, np.ndarray]:
         """A regular nv x nw grid over the window, flattened (K = nv * nw), v-major.
 
         The same values as ``np.meshgrid(np.linspace(v_lo, v_hi, nv), np.linspace(w_lo,
         w_hi, nw), indexing="ij")``, without its per-call overhead.
+
+        Args:
+            nv: number of speeds.
+            nw: number of turn rates.
+            extra_v: speeds [m/s] of extra candidates appended after the grid.
+            extra_w: their turn rates [rad/s] (as many as ``extra_v``).
+
+        Returns:
+            (v, omega), each of length ``nv * nw + len(extra_v)``.
         """
         vs, ws = _linspace(self.v_lo, self.v_hi, nv), _linspace(self.w_lo, self.w_hi, nw)
-        return np.repeat(vs, nw), np.tile(ws, nv)
+        n, m = nv * nw, len(extra_v)
+        v, w = np.empty(n + m), np.empty(n + m)
+        v[:n].reshape(nv, nw)[:] = vs[:, None]
+        w[:n].reshape(nv, nw)[:] = ws
+        if m:
+            v[n:], w[n:] = extra_v, extra_w
+        return v, w
+
+
+def clip_scalar(x: float, lo: float, hi: float) -> float:
+    """``float(np.clip(x, lo, hi))`` for Python floats, bit for bit, without numpy's overhead.
+
+    numpy's scalar clip is ``min(max(x, lo), hi)`` with a NaN ``x`` passed through and ties
+    (including -0.0 against 0.0) kept on ``x``; this repeats it exactly.
+    """
+    t = x if (x != x or x >= lo) else lo
+    return t if (t != t or t <= hi) else hi
 
 
 _ARANGE: dict[int, np.ndarray] = {}

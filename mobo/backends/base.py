@@ -122,7 +122,10 @@ class Backend(ABC):
 
 def score(behaviours: list[Behaviour], cands: Candidates) -> np.ndarray:
     """Exact scores of every behaviour on every candidate, shape (K, n)."""
-    return np.stack([b.evaluate(cands) for b in behaviours], axis=1)
+    out = np.empty((len(cands), len(behaviours)))
+    for i, b in enumerate(behaviours):
+        out[:, i] = b.evaluate(cands)
+    return out
 
 
 def exact_select(

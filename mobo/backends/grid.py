@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from mobo.backends.base import BACKENDS, Backend, BackendResult, Problem, exact_select
 
 
@@ -22,10 +20,8 @@ class GridBackend(Backend):
         """Pick the method's best admissible grid candidate."""
         t0 = time.perf_counter()
         nv, nw = self.config.grid_shape
-        v, w = problem.window.grid(nv, nw)
         pv, pw = problem.window.clip(problem.situation.v_prev, problem.situation.omega_prev)
-        v = np.append(v, [problem.warm[0], pv])
-        w = np.append(w, [problem.warm[1], pw])
+        v, w = problem.window.grid(nv, nw, (problem.warm[0], pv), (problem.warm[1], pw))
         i, cands, scores, _ = exact_select(self.config.method, problem.situation, v, w)
         dt = time.perf_counter() - t0
         if i < 0:

@@ -26,7 +26,10 @@ class Forward(Behaviour):
 
     def evaluate(self, cands: Candidates) -> np.ndarray:
         """Exact v / v_max, clipped to [0, 1]."""
-        return np.clip(cands.v / cands.situation.spec.v_max, 0.0, 1.0)
+        x = cands.v / cands.situation.spec.v_max
+        if x.size and x.min() >= 0.0 and x.max() <= 1.0:
+            return x  # what np.clip returns (ties such as -0.0 keep x; NaN fails the test)
+        return np.clip(x, 0.0, 1.0)
 
     def expression(self, sym: SymbolicCandidate) -> Any:
         """V / v_max (exact: the behaviour is linear)."""

@@ -49,7 +49,11 @@ class Heading(Behaviour):
     def evaluate(self, cands: Candidates) -> np.ndarray:
         """Exact score with the heading error wrapped to (-pi, pi]."""
         e = wrap_angle(cands.omega * self.horizon - cands.situation.theta_target)
-        return 1.0 / (1.0 + (e / self.beta) ** 2)
+        # 1 / (1 + (e / beta)^2), in place on the fresh array e
+        e /= self.beta
+        np.square(e, out=e)
+        e += 1.0
+        return np.divide(1.0, e, out=e)
 
     def parameters(self) -> dict[str, int]:
         """The branch-shifted target bearing."""
