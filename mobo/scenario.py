@@ -535,27 +535,29 @@ class ClutterGenerator:
         for _ in range(self.max_attempts):
             if area >= target:
                 break
+            # every attempt draws the same numbers whether it is kept or not; the three tests
+            # have no side effects, so the cheapest (plain floats) runs first and the shape is
+            # built only once it is kept
             r = float(rng.uniform(rmin, rmax))
             kind = self.shapes[int(rng.integers(len(self.shapes)))]
             cx, cy = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
             if kind == "circle":
-                ob: Any = Circle(cx, cy, r)
                 bound, a = r, math.pi * r * r
             else:
                 w, h = 2 * r, 2 * r * float(rng.uniform(0.5, 1.0))
-                ob = Box(cx, cy, w, h, float(rng.uniform(0, math.pi)))
+                angle = float(rng.uniform(0, math.pi))
                 bound, a = math.hypot(w, h) / 2, w * h
+            gap = self.min_gap + bound
+            if any(math.hypot(cx - px, cy - py) < gap + pr for px, py, pr in placed):
+                continue
             c = np.array([[cx, cy]])
             if _keepout_distance(c, scenario.start, scenario.goal, self.keep_out_behind)[0] \
                     < self.keep_out + bound:
                 continue
-            gap = self.min_gap + bound
-            if any(math.hypot(cx - px, cy - py) < gap + pr for px, py, pr in placed):
-                continue
             if any(o.distance(c)[0] < bound + self.min_gap for o in scenario.obstacles):
                 continue
             placed.append((cx, cy, bound))
-            out.append(ob)
+            out.append(Circle(cx, cy, r) if kind == "circle" else Box(cx, cy, w, h, angle))
             area += a
         return out
 
