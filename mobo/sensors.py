@@ -28,7 +28,7 @@ import numpy as np
 import pymunk
 
 from mobo.exceptions import ConfigError
-from mobo.plants.base import OBSTACLE_QUERY
+from mobo.plants.base import OBSTACLE_QUERY, SegmentCaster
 from mobo.registry import Registry
 
 #: Registry of sensor classes: ``SENSORS.get("infrared")(**params)``.
@@ -85,6 +85,7 @@ class _RaySensor:
             self.angles = np.linspace(-self.fov / 2, self.fov / 2, self.n_rays)
         self._cos = np.cos(self.angles)
         self._sin = np.sin(self.angles)
+        self._caster = SegmentCaster()
 
     def directions(self, heading: float) -> np.ndarray:
         """Return unit ray directions (n_rays, 2), world frame, for a sensor heading [rad]."""
@@ -94,15 +95,13 @@ class _RaySensor:
     def true_ranges(self, space: pymunk.Space, sensor_pose: Pose) -> np.ndarray:
         """Exact range [m] of every ray to the first obstacle (``inf`` for no hit)."""
         x, y, th = sensor_pose
-        d = self.directions(th) * self.max_range
+        d = (self.directions(th) * self.max_range).tolist()
         out = np.full(self.n_rays, np.inf)
-        query = space.segment_query_first
-        flt = self.filter
-        start = (x, y)
-        for i in range(self.n_rays):
-            hit = query(start, (x + d[i, 0], y + d[i, 1]), 0.0, flt)
-            if hit is not None:
-                out[i] = hit.alpha * self.max_range
+        first = self._caster.bind(space, (x, y), 0.0, self.filter)  # segment_query_first
+        for i, (dx, dy) in enumerate(d):
+            alpha = first((x + dx, y + dy))
+            if alpha is not None:
+                out[i] = alpha * self.max_range
         return out
 
     def _noisy(self, r: np.ndarray) -> np.ndarray:

@@ -24,6 +24,8 @@ from mobo.plants.base import (
     check_params,
     nearest_obstacle,
     robot_filter,
+    rotation,
+    set_velocity,
 )
 
 
@@ -130,9 +132,8 @@ class CylinderPlant:
         s = self.spec
         self._v = approach(self._v, self._cmd[0], s.accel_max * dt)
         self._w = approach(self._w, self._cmd[1], s.alpha_max * dt)
-        c, sn = self.body.rotation_vector
-        self.control.velocity = (c * self._v, sn * self._v)
-        self.control.angular_velocity = self._w
+        c, sn = rotation(self.body)
+        set_velocity(self.control, c * self._v, sn * self._v, self._w)
 
     # -- state ------------------------------------------------------------------------
     def pose(self) -> tuple[float, float, float]:
@@ -142,7 +143,7 @@ class CylinderPlant:
 
     def velocity(self) -> tuple[float, float]:
         """Body velocity projected on the heading [m/s] and angular velocity [rad/s]."""
-        c, s = self.body.rotation_vector
+        c, s = rotation(self.body)
         vx, vy = self.body.velocity
         return (vx * c + vy * s, self.body.angular_velocity)
 
