@@ -92,7 +92,9 @@ def lexmin(primary: np.ndarray, secondary: Callable[[], np.ndarray]) -> int:
     tie = np.flatnonzero(primary == m)
     if tie.size == 1:
         return int(tie[0])
-    sec = secondary()[tie]
+    sec = secondary()
+    if tie.size < sec.size:
+        sec = sec[tie]
     j = int(sec.argmin())
     if sec[j] != sec[j]:  # a NaN among the ties (argmin returns the first NaN)
         return int(np.lexsort((secondary(), primary))[0])
@@ -136,8 +138,11 @@ class Method(ABC):
         idx = np.flatnonzero(ok)
         if idx.size == 0:
             return -1
-        loss = np.round(self.loss(scores[idx]), 12)
-        return int(idx[lexmin(loss, lambda: self.tiebreak(scores, cands)[idx])])
+        every = idx.size == ok.size  # all admissible: scores[idx] would be a copy of scores
+        loss = np.round(self.loss(scores if every else scores[idx]), 12)
+        tb = self.tiebreak
+        return int(idx[lexmin(loss, lambda: tb(scores, cands) if every
+                              else tb(scores, cands)[idx])])
 
     @property
     def may_keep_previous(self) -> bool:

@@ -151,7 +151,8 @@ class IWGP(Method):
 
     def deviations(self, scores: np.ndarray) -> np.ndarray:
         """d_i = max(0, g_i - b_i), shape (K, n)."""
-        return np.maximum(0.0, self.g - scores)
+        d = self.g - scores
+        return np.maximum(0.0, d, out=d)
 
     def loss(self, scores: np.ndarray) -> np.ndarray:
         """Worst-case weighted deviation over W (K,)."""
@@ -165,10 +166,13 @@ class IWGP(Method):
         idx = np.flatnonzero(ok)
         if idx.size == 0:
             return -1
-        loss = self.loss(scores[idx])
+        every = idx.size == ok.size  # all admissible: scores[idx] would be a copy of scores
+        loss = self.loss(scores if every else scores[idx])
         if self.satisfice:
             loss[loss <= SATISFIED_TOL] = 0.0  # (loss is a fresh array)
-        return int(idx[lexmin(np.round(loss, 12), lambda: self.tiebreak(scores, cands)[idx])])
+        tb = self.tiebreak
+        return int(idx[lexmin(np.round(loss, 12), lambda: tb(scores, cands) if every
+                              else tb(scores, cands)[idx])])
 
     @property
     def may_keep_previous(self) -> bool:
