@@ -153,24 +153,31 @@ def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None) -> Obstac
                                 f"got {memory!r}")
 
 
-#: Parameters of the scan-map guide (:class:`~mobo.mapping.MapGuide`) used unless the caller
-#: passes ``guide=`` as a dict (docs/metrics.md, "Closed-loop settings").
-GUIDE_DEFAULTS: dict[str, Any] = {}
+#: Parameters of the scan-map guide (:class:`~mobo.mapping.MapGuide`) per plant, under the
+#: caller's ``guide=`` dict (docs/metrics.md, "Closed-loop settings"). The snake follows the
+#: guide's shortest paths less well than the cylinder (its body brushes the obstacles the
+#: path hugs: paper_fig5 2/6 guided vs 5/6 reactive), so for it the guide is an escape from
+#: local minima: it takes over once the robot stalls.
+GUIDE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "snake": {"engage": "stalled"},
+}
 
 
 def make_guide(guide: bool | dict[str, Any] | MapGuide | None, outlines: Any,
                start: tuple[float, float], goal: tuple[float, float],
-               radius: float) -> MapGuide | None:
+               radius: float, plant: str = "cylinder") -> MapGuide | None:
     """The scan-map guide of an episode from ``simulate``'s ``guide`` argument.
 
     Args:
-        guide: ``True`` (:data:`GUIDE_DEFAULTS`), a dict of :class:`~mobo.mapping.MapGuide`
-            parameters merged over them, a ``MapGuide`` (reset and used as is), or
-            ``False``/``None`` (the paper's reactive controller: the goal is the target).
+        guide: ``True`` (the plant's :data:`GUIDE_DEFAULTS`), a dict of
+            :class:`~mobo.mapping.MapGuide` parameters merged over them, a ``MapGuide``
+            (reset and used as is), or ``False``/``None`` (the paper's reactive controller:
+            the goal is the target).
         outlines: the world's obstacle outlines (their extent bounds the map).
         start: start (x, y) [m].
         goal: goal (x, y) [m].
         radius: the controller's robot radius [m] (the map's inflation).
+        plant: plant name (selects the defaults).
 
     Raises:
         ConfigError: any other value, or a bad guide parameter.
@@ -184,7 +191,7 @@ def make_guide(guide: bool | dict[str, Any] | MapGuide | None, outlines: Any,
     if guide is True:
         guide = {}
     if isinstance(guide, dict):
-        params = {**GUIDE_DEFAULTS, **guide}
+        params = {**GUIDE_DEFAULTS.get(plant, {}), **guide}
         known = {f.name for f in dataclasses.fields(MapGuide) if f.init} - {"bounds", "goal"}
         known.add("pad")
         unknown = sorted(set(params) - known)
@@ -509,7 +516,8 @@ def simulate(
     if mem is not None and not (hasattr(sensor, "scan") and hasattr(sensor, "angles")):
         raise ConfigError("memory", f"sensor {scn.sensor.kind!r} has no scan(); pass "
                                     "memory=False")
-    gd = make_guide(guide, world.obstacles_outline(0.0), scn.start[:2], scn.goal, spec.radius)
+    gd = make_guide(guide, world.obstacles_outline(0.0), scn.start[:2], scn.goal, spec.radius,
+                    scn.plant)
     if gd is not None and not (hasattr(sensor, "scan") and hasattr(sensor, "angles")):
         raise ConfigError("guide", f"sensor {scn.sensor.kind!r} has no scan(); pass "
                                    "guide=False")
@@ -545,6 +553,8 @@ def simulate(
     names = [b.name for b in getattr(ctrl, "behaviours", [])]
     ts = [0.0]
     poses = [tuple(robot.pose())]
+    pose_buf = np.empty((n_max + 1, 3))  # the poses as an array, for the stuck test
+    pose_buf[0] = poses[0]
     clear = [float(robot.clearance())]
     measured: list[tuple[float, float]] = []
     commands: list[tuple[float, float]] = []
@@ -635,6 +645,7 @@ def simulate(
         new_pose = tuple(robot.pose())
         ts.append(t)
         poses.append(new_pose)
+        pose_buf[k + 1] = new_pose
         clear.append(float(robot.clearance()))
         if record:
             outlines.append((t, robot.outline()))
@@ -647,7 +658,7 @@ def simulate(
         elif math.hypot(gx - new_pose[0], gy - new_pose[1]) <= scn.goal_tolerance:
             done = "collision" if contacts else "success"
         elif stuck_n and k + 1 >= stuck_n:
-            p = np.asarray(poses[-stuck_n - 1:], float)[:, :2]
+            p = pose_buf[k + 1 - stuck_n:k + 2, :2]
             if float(np.max(np.hypot(p[:, 0] - new_pose[0], p[:, 1] - new_pose[1]))) < \
                     stuck_distance:
                 done = "stuck"

@@ -180,3 +180,24 @@ def test_targets_survive_the_json_round_trip() -> None:
                        record=False, guide=True, time_limit=2.0)
     back = mobo.simulate.__globals__["Episode"].from_dict(ep.to_dict())
     np.testing.assert_array_equal(back.targets, ep.targets)
+
+
+def test_plant_defaults_apply_under_the_callers_parameters() -> None:
+    """guide=True takes the plant's defaults (snake: stalled); a dict overrides them."""
+    snake = make_guide(True, [], (0.0, 0.0), (1.0, 0.0), 0.18, "snake")
+    cyl = make_guide(True, [], (0.0, 0.0), (1.0, 0.0), 0.08, "cylinder")
+    mine = make_guide({"engage": "always"}, [], (0.0, 0.0), (1.0, 0.0), 0.18, "snake")
+    assert snake is not None and cyl is not None and mine is not None
+    assert (snake.engage, cyl.engage, mine.engage) == ("stalled", "always", "always")
+    assert snake.radius == 0.18
+
+
+def test_guided_heading_is_used_only_with_a_guide() -> None:
+    """The cylinder's guided runs use the narrower heading band; reactive runs do not."""
+    a = mobo.simulate("corridor", plant="cylinder", solver="grid", record=False,
+                      time_limit=0.5)
+    b = mobo.simulate("corridor", plant="cylinder", solver="grid", record=False,
+                      time_limit=0.5, guide=True)
+    ha, hb = a.options["behaviours"][1], b.options["behaviours"][1]
+    assert ", 0.7, " in ha and "1.5707963" in ha  # aspiration 0.7, beta 90 deg
+    assert ", 0.9, " in hb and "1.0471975" in hb  # aspiration 0.9, beta 60 deg
