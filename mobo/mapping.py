@@ -140,7 +140,8 @@ class OccupancyGrid:
             Whether the set of occupied cells changed.
 
         Raises:
-            ConfigError: mismatched ``angles`` / ``ranges`` or a non-finite pose.
+            ConfigError: mismatched ``angles`` / ``ranges``, a negative range, a non-finite
+                angle or a non-finite pose.
 
         """
         a = np.asarray(angles, dtype=float).reshape(-1)
@@ -150,6 +151,9 @@ class OccupancyGrid:
         sx, sy, sth = (float(p) for p in sensor_pose)
         if not (math.isfinite(sx) and math.isfinite(sy) and math.isfinite(sth)):
             raise ConfigError("sensor_pose", f"must be finite, got {sensor_pose!r}")
+        if (r < 0).any() or not np.isfinite(a).all():
+            raise ConfigError("ranges", "ranges must be >= 0 (inf or nan: no return) and "
+                                        "angles finite")
         if a.size == 0:
             return False
         res = self.grid.resolution

@@ -76,6 +76,19 @@ def test_mismatched_ranges_are_refused() -> None:
         _grid().update((0.0, 0.0, 0.0), np.zeros(2), np.zeros(3))
 
 
+def test_bad_scans_are_refused_and_change_nothing() -> None:
+    """A negative range, a NaN angle or a NaN pose is an error and leaves the map as it was."""
+    occ = _grid()
+    occ.update((0.0, 0.0, 0.0), np.array([0.0]), np.array([0.5]))
+    before = occ.log_odds.copy()
+    for pose, a, r in (((0.0, 0.0, 0.0), [0.0], [-0.1]),
+                       ((0.0, 0.0, 0.0), [math.nan], [0.3]),
+                       ((math.nan, 0.0, 0.0), [0.0], [0.3])):
+        with pytest.raises(ConfigError):
+            occ.update(pose, np.array(a), np.array(r))
+    np.testing.assert_array_equal(occ.log_odds, before)
+
+
 @pytest.mark.parametrize(("field", "value"), [("hit_range", 0.0), ("hit", -1.0),
                                               ("miss", math.nan)])
 def test_bad_grid_parameters_name_the_field(field: str, value: float) -> None:
