@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from mobo import native
 from mobo.exceptions import ConfigError
 
 #: Default grid resolution [m] (a third of a BARN cell).
@@ -221,15 +222,33 @@ class CostToGo:
             raise ConfigError("goal", f"{self.goal} lies inside an obstacle")
         self.cost = self._dijkstra((gi, gj))
 
-    def _dijkstra(self, source: tuple[int, int]) -> np.ndarray:
-        nx, ny = self.grid.shape
+    def _moves(self) -> list[tuple[int, int, float]]:
+        """The 8 moves (di, dj, half their length [m]) in the order they are relaxed."""
         res = self.grid.resolution
+        return [(di, dj, res * math.hypot(di, dj) * 0.5) for di, dj in _NEIGHBOURS]
+
+    def _dijkstra(self, source: tuple[int, int]) -> np.ndarray:
+        """Cost-to-go (nx, ny) from ``source``: the C kernel, or the pure-Python loop.
+
+        The kernel (:func:`mobo.native.dijkstra`) repeats :meth:`_dijkstra_python` step for
+        step, with the edge factors computed here, so both give bit-identical fields.
+        """
+        moves = self._moves()
+        out = native.dijkstra(self._step, source[0] * self.grid.shape[1] + source[1],
+                              np.array([(di, dj) for di, dj, _ in moves], dtype=np.int64),
+                              np.array([h for _, _, h in moves], dtype=np.float64),
+                              self.corner_cutting)
+        return self._dijkstra_python(source) if out is None else out
+
+    def _dijkstra_python(self, source: tuple[int, int]) -> np.ndarray:
+        """Pure-Python Dijkstra (heapq of (dist, flat index)); the reference of the kernel."""
+        nx, ny = self.grid.shape
         step = self._step.ravel().tolist()
         dist = [math.inf] * (nx * ny)
         s = source[0] * ny + source[1]
         dist[s] = 0.0
         heap = [(0.0, s)]
-        moves = [(di, dj, res * math.hypot(di, dj) * 0.5) for di, dj in _NEIGHBOURS]
+        moves = self._moves()
         pop, push = heapq.heappop, heapq.heappush
         cut = self.corner_cutting
         while heap:

@@ -16,6 +16,11 @@ The library is built with ``$CC`` (default ``cc``/``gcc``) into the cache direct
 and the compiler command, so later processes only load it. Without a compiler, or with
 ``MOBO_NATIVE=0`` in the environment, :func:`arc_kernel` returns ``None`` and the numpy
 implementation is used: results agree to rounding, speed differs.
+
+A second kernel, :func:`dijkstra`, is the cost-to-go field of :class:`mobo.guide.CostToGo`
+(Dijkstra's algorithm on an 8-connected grid), built the same way into its own library.
+It repeats the pure-Python loop step for step (same pop order, same arithmetic, the edge
+factors passed in from Python), so its result is bit-identical to the fallback.
 """
 
 from __future__ import annotations
@@ -126,6 +131,93 @@ int mobo_arc_distance(long K, const double *v, const double *w, long M, const do
         out[i] = d;
     }
     free(s);
+    return 0;
+}
+"""
+
+
+DIJKSTRA_SOURCE = r"""
+#include <math.h>
+#include <stdlib.h>
+
+/* A binary min-heap of (dist, index) entries ordered as Python orders the tuples: by dist,
+   ties by the smaller index. A vertex is pushed again only with a strictly smaller dist, so
+   no two entries are equal and any correct heap pops them in the same order as heapq. */
+typedef struct { double d; long i; } entry;
+
+static int less(entry a, entry b) { return a.d < b.d || (a.d == b.d && a.i < b.i); }
+
+static void sift_up(entry *h, long n) {
+    entry x = h[n];
+    while (n > 0) {
+        long p = (n - 1) / 2;
+        if (!less(x, h[p])) break;
+        h[n] = h[p];
+        n = p;
+    }
+    h[n] = x;
+}
+
+static void sift_down(entry *h, long n) {
+    entry x = h[0];
+    long k = 0;
+    for (;;) {
+        long c = 2 * k + 1;
+        if (c >= n) break;
+        if (c + 1 < n && less(h[c + 1], h[c])) ++c;
+        if (!less(h[c], x)) break;
+        h[k] = h[c];
+        k = c;
+    }
+    h[k] = x;
+}
+
+/* Dijkstra from the flat index src over an (nx, ny) row-major grid of step costs (inf:
+   blocked); see mobo/guide.py, CostToGo._dijkstra_python (same loop, same order of
+   operations). Moves m = 0..7 are (di[m], dj[m]) with edge factor half[m]; the cost of a
+   move u -> v is half * (step[u] + step[v]). cut = 0 skips a diagonal move when either
+   orthogonal neighbour is blocked. dist (nx * ny) receives the result. */
+int mobo_dijkstra(long nx, long ny, const double *step, long src, const long *di,
+                  const long *dj, const double *half, int cut, double *dist) {
+    long n = nx * ny, cap = 1024, size = 0;
+    entry *h = (entry *)malloc(sizeof(entry) * cap);
+    if (h == NULL) return -1;
+    for (long k = 0; k < n; ++k) dist[k] = INFINITY;
+    dist[src] = 0.0;
+    h[size].d = 0.0; h[size].i = src; ++size;
+    while (size > 0) {
+        entry top = h[0];
+        --size;
+        if (size > 0) { h[0] = h[size]; sift_down(h, size); }
+        double d = top.d;
+        long u = top.i;
+        if (d > dist[u]) continue;
+        long i = u / ny, j = u % ny;
+        double su = step[u];
+        for (int m = 0; m < 8; ++m) {
+            long a = i + di[m], b = j + dj[m];
+            if (a < 0 || a >= nx || b < 0 || b >= ny) continue;
+            long v = a * ny + b;
+            double sv = step[v];
+            if (sv == INFINITY) continue;
+            if (!cut && di[m] != 0 && dj[m] != 0
+                && (step[a * ny + j] == INFINITY || step[i * ny + b] == INFINITY)) continue;
+            double nd = d + half[m] * (su + sv);
+            if (nd < dist[v]) {
+                dist[v] = nd;
+                if (size == cap) {
+                    entry *g = (entry *)realloc(h, sizeof(entry) * 2 * cap);
+                    if (g == NULL) { free(h); return -1; }
+                    h = g;
+                    cap *= 2;
+                }
+                h[size].d = nd; h[size].i = v;
+                sift_up(h, size);
+                ++size;
+            }
+        }
+    }
+    free(h);
     return 0;
 }
 """
@@ -243,4 +335,70 @@ def arc_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, radius: floa
     if fn(v.shape[0], v.ctypes.data, omega.ctypes.data, pts.shape[0], pts.ctypes.data,
           float(radius), float(max_range), out.ctypes.data) != 0:
         raise MemoryError("mobo_arc_distance: out of memory")
+    return out
+
+
+def dijkstra_kernel() -> Any:
+    """The compiled ``mobo_dijkstra`` function, or ``None`` (disabled or no compiler).
+
+    Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
+    build is remembered (``_state["dijkstra_error"]``).
+    """
+    if not enabled():
+        return None
+    fn = _state.get("dijkstra")
+    if fn is not None or "dijkstra_error" in _state:
+        return fn
+    with _lock:
+        if "dijkstra" in _state or "dijkstra_error" in _state:
+            return _state.get("dijkstra")
+        try:
+            path, _ = compile_library(DIJKSTRA_SOURCE, "mobo_dijkstra", None, FLAGS,
+                                      cache_dir("native"))
+            lib = ctypes.CDLL(str(path))
+            f = lib.mobo_dijkstra
+            p = ctypes.c_void_p
+            f.argtypes = [ctypes.c_long, ctypes.c_long, p, ctypes.c_long, p, p, p,
+                          ctypes.c_int, p]
+            f.restype = ctypes.c_int
+            _state["dijkstra"] = f
+        except (SolverError, OSError) as e:
+            _state["dijkstra_error"] = str(e)
+            _state["dijkstra"] = None
+    return _state["dijkstra"]
+
+
+def dijkstra(step: np.ndarray, source: int, moves: np.ndarray, halves: np.ndarray,
+             corner_cutting: bool) -> np.ndarray | None:
+    """Native cost-to-go field of :class:`mobo.guide.CostToGo` (Dijkstra from one cell).
+
+    Args:
+        step: (nx, ny) step cost of each cell (``inf``: blocked).
+        source: flat (row-major) index of the source cell.
+        moves: (8, 2) integer moves (di, dj), in the order the neighbours are relaxed.
+        halves: (8,) edge factor of each move (half its length [m]); the cost of a move
+            u -> v is ``half * (step[u] + step[v])``.
+        corner_cutting: allow a diagonal move past a blocked orthogonal neighbour.
+
+    Returns:
+        (nx, ny) cost-to-go (``inf``: unreachable), or ``None`` when the kernel is
+        unavailable.
+
+    Raises:
+        MemoryError: the kernel could not allocate its heap.
+
+    """
+    fn = dijkstra_kernel()
+    if fn is None:
+        return None
+    step = np.ascontiguousarray(step, dtype=np.float64)
+    nx, ny = step.shape
+    mv = np.ascontiguousarray(moves, dtype=np.int64).reshape(8, 2)
+    di = np.ascontiguousarray(mv[:, 0], dtype=ctypes.c_long)
+    dj = np.ascontiguousarray(mv[:, 1], dtype=ctypes.c_long)
+    hv = np.ascontiguousarray(halves, dtype=np.float64).reshape(8)
+    out = np.empty((nx, ny))
+    if fn(nx, ny, step.ctypes.data, int(source), di.ctypes.data, dj.ctypes.data,
+          hv.ctypes.data, int(bool(corner_cutting)), out.ctypes.data) != 0:
+        raise MemoryError("mobo_dijkstra: out of memory")
     return out
