@@ -280,33 +280,41 @@ def enabled() -> bool:
     return os.environ.get("MOBO_NATIVE", "1").strip().lower() not in ("0", "false", "no", "off")
 
 
+def _kernel(key: str, source: str, name: str, symbol: str, argtypes: list[Any]) -> Any:
+    """Build (or load from the cache) one C function once per process, or ``None``.
+
+    ``_state[key]`` holds the ctypes function (``None`` after a failed build, whose message
+    is kept in ``_state[key + "_error"]`` and reported by :func:`status`).
+    """
+    if not enabled():
+        return None
+    fn = _state.get(key)
+    if fn is not None or f"{key}_error" in _state:
+        return fn
+    with _lock:
+        if key in _state or f"{key}_error" in _state:
+            return _state.get(key)
+        try:
+            path, _ = compile_library(source, name, None, FLAGS, cache_dir("native"))
+            f = getattr(ctypes.CDLL(str(path)), symbol)
+            f.argtypes = argtypes
+            f.restype = ctypes.c_int
+            _state[key] = f
+        except (SolverError, OSError) as e:
+            _state[f"{key}_error"] = str(e)
+            _state[key] = None
+    return _state[key]
+
+
 def arc_kernel() -> Any:
     """The compiled ``mobo_arc_distance`` function, or ``None`` (disabled or no compiler).
 
     Built (or loaded from the cache) once per process; a failed build is remembered and
     reported once by :func:`status`.
     """
-    if not enabled():
-        return None
-    fn = _state.get("arc")
-    if fn is not None or "arc_error" in _state:
-        return fn
-    with _lock:
-        if "arc" in _state or "arc_error" in _state:
-            return _state.get("arc")
-        try:
-            path, _ = compile_library(ARC_SOURCE, "mobo_arc", None, FLAGS, cache_dir("native"))
-            lib = ctypes.CDLL(str(path))
-            f = lib.mobo_arc_distance
-            p = ctypes.c_void_p
-            f.argtypes = [ctypes.c_long, p, p, ctypes.c_long, p, ctypes.c_double,
-                          ctypes.c_double, p]
-            f.restype = ctypes.c_int
-            _state["arc"] = f
-        except (SolverError, OSError) as e:
-            _state["arc_error"] = str(e)
-            _state["arc"] = None
-    return _state["arc"]
+    p = ctypes.c_void_p
+    return _kernel("arc", ARC_SOURCE, "mobo_arc", "mobo_arc_distance",
+                   [ctypes.c_long, p, p, ctypes.c_long, p, ctypes.c_double, ctypes.c_double, p])
 
 
 def status() -> str:
@@ -344,28 +352,9 @@ def dijkstra_kernel() -> Any:
     Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
     build is remembered (``_state["dijkstra_error"]``).
     """
-    if not enabled():
-        return None
-    fn = _state.get("dijkstra")
-    if fn is not None or "dijkstra_error" in _state:
-        return fn
-    with _lock:
-        if "dijkstra" in _state or "dijkstra_error" in _state:
-            return _state.get("dijkstra")
-        try:
-            path, _ = compile_library(DIJKSTRA_SOURCE, "mobo_dijkstra", None, FLAGS,
-                                      cache_dir("native"))
-            lib = ctypes.CDLL(str(path))
-            f = lib.mobo_dijkstra
-            p = ctypes.c_void_p
-            f.argtypes = [ctypes.c_long, ctypes.c_long, p, ctypes.c_long, p, p, p,
-                          ctypes.c_int, p]
-            f.restype = ctypes.c_int
-            _state["dijkstra"] = f
-        except (SolverError, OSError) as e:
-            _state["dijkstra_error"] = str(e)
-            _state["dijkstra"] = None
-    return _state["dijkstra"]
+    p = ctypes.c_void_p
+    return _kernel("dijkstra", DIJKSTRA_SOURCE, "mobo_dijkstra", "mobo_dijkstra",
+                   [ctypes.c_long, ctypes.c_long, p, ctypes.c_long, p, p, p, ctypes.c_int, p])
 
 
 def dijkstra(step: np.ndarray, source: int, moves: np.ndarray, halves: np.ndarray,

@@ -58,7 +58,7 @@ def _draw_outline(ax: Any, outline: Sequence[Sequence[tuple[float, float]]], col
 
 
 def _path_axes(ax: Any, ep: Any, color: str = "tab:red", outline_every: float = 2.0,
-               label: str | None = None, scene: bool = True) -> None:
+               label: str | None = None, scene: bool = True, targets: bool = False) -> None:
     if scene:
         draw_obstacles(ax, ep.obstacles)
         gx, gy = ep.goal
@@ -77,12 +77,12 @@ def _path_axes(ax: Any, ep: Any, color: str = "tab:red", outline_every: float = 
                 next_t = t + outline_every
         _draw_outline(ax, ep.outlines[-1][1], color, lw=1.2, alpha=0.9)
     ax.plot(ep.pose[:, 0], ep.pose[:, 1], color=color, lw=1.5, label=label)
-    targets = getattr(ep, "targets", None)
-    if scene and targets is not None and len(targets):
+    wps = getattr(ep, "targets", None)
+    if targets and wps is not None and len(wps):
         # the guide's waypoints (the heading behaviour's target), one dot per second
         step = max(1, int(round(1.0 / ep.period)))
-        ax.plot(targets[::step, 0], targets[::step, 1], ".", color="tab:purple", ms=3,
-                alpha=0.7, label="guide waypoint" if label is None else None)
+        ax.plot(wps[::step, 0], wps[::step, 1], ".", color="tab:purple", ms=3, alpha=0.7,
+                label="guide waypoint (1 s apart)")
     for c in ep.contacts:
         ax.plot(c.x, c.y, "kx", ms=7, mew=2)
     ax.set_aspect("equal")
@@ -134,7 +134,9 @@ def plot_episode(ep: Any, path: str | None = None, outline_every: float = 2.0,
     fig = plt.figure(figsize=(width, h_path + 4.2))
     gs = fig.add_gridspec(3, 1, height_ratios=[h_path, 1.6, 1.6], hspace=0.45)
     ax = fig.add_subplot(gs[0])
-    _path_axes(ax, ep, METHOD_COLOURS.get(ep.method, "tab:red"), outline_every)
+    _path_axes(ax, ep, METHOD_COLOURS.get(ep.method, "tab:red"), outline_every, targets=True)
+    if len(getattr(ep, "targets", ())):
+        ax.legend(loc="best", fontsize=8)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_title(title or f"{ep.scenario}: {ep.method}, {ep.plant} (seed {ep.seed}) - "
