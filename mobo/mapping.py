@@ -277,9 +277,9 @@ class MapGuide:
                                               f"{self.engage!r}")
         self.stall_time = _positive("guide.stall_time", self.stall_time)
         self.stall_progress = _positive("guide.stall_progress", self.stall_progress)
-        grid = GridSpec.covering(tuple(float(b) for b in self.bounds), self.resolution)
         self.bounds = (float(self.bounds[0]), float(self.bounds[1]),
                        float(self.bounds[2]), float(self.bounds[3]))
+        grid = GridSpec.covering(self.bounds, self.resolution)
         gx, gy = (float(g) for g in self.goal)
         x0, y0, x1, y1 = self.bounds
         if not (x0 <= gx <= x1 and y0 <= gy <= y1):

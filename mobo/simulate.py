@@ -87,10 +87,11 @@ def default_behaviours(plant: str = "cylinder", guided: bool = False) -> list[An
 
     horizon = HEADING_HORIZON.get(plant, HEADING_HORIZON["cylinder"])
     aspiration = CLEARANCE_ASPIRATION.get(plant, CLEARANCE_ASPIRATION["cylinder"])
-    heading: dict[str, float] = {"beta": HEADING_BETA}
-    if guided:
-        heading.update(GUIDED_HEADING.get(plant, {}))
-    return [Forward(), Heading(horizon=horizon, **heading), Clearance(aspiration=aspiration)]
+    heading = Heading(horizon=horizon, beta=HEADING_BETA)
+    if guided and plant in GUIDED_HEADING:
+        g = GUIDED_HEADING[plant]
+        heading = Heading(horizon=horizon, beta=g["beta"], aspiration=g["aspiration"])
+    return [Forward(), heading, Clearance(aspiration=aspiration)]
 
 
 #: Controller options used for a plant unless the caller overrides them (docs/metrics.md).
