@@ -214,3 +214,23 @@ def test_guided_heading_is_used_only_with_a_guide() -> None:
     ha, hb = a.options["behaviours"][1], b.options["behaviours"][1]
     assert ", 0.7, " in ha and "1.5707963" in ha  # aspiration 0.7, beta 90 deg
     assert ", 0.9, " in hb and "1.0471975" in hb  # aspiration 0.9, beta 60 deg
+
+
+def test_cli_guide_option(capsys: pytest.CaptureFixture[str], tmp_path: object) -> None:
+    """mobo run / compare --guide map run guided and say so; records carry the guide."""
+    import json
+    from pathlib import Path
+
+    from mobo.cli import main
+
+    assert main(["run", "corridor", "--guide", "map", "--solver", "grid",
+                 "--time-limit", "1"]) == 0
+    assert "guide always" in capsys.readouterr().out
+    out = Path(str(tmp_path)) / "r.json"
+    assert main(["compare", "corridor", "--methods", "iwgp", "--plant", "snake", "--guide",
+                 "map", "--solver", "grid", "--time-limit", "1", "--jobs", "1",
+                 "--no-progress", "--json", str(out)]) == 0
+    assert "guide map" in capsys.readouterr().out
+    assert json.loads(out.read_text())[0]["guide"] == "stalled"
+    assert main(["run", "corridor", "--solver", "grid", "--time-limit", "0.5"]) == 0
+    assert "guide" not in capsys.readouterr().out.splitlines()[0]
