@@ -48,6 +48,11 @@ class RobotSpec:
             ``None`` or 0 (default): it can turn on the spot. A snake cannot: its gait
             turns only while it travels, so a command tighter than this is not admissible
             (``|omega| <= v / min_turn_radius``) and the controller never issues one.
+        dead_time: time between a command and its effect on the motion [s] (>= 0; a
+            gait's turn-rate lag). The controller plans from the pose predicted that far
+            ahead along the previous command (points and goal are re-expressed in that
+            frame, a Smith-predictor-style compensation, docs/formulation.md section 6);
+            0 (default) plans from the current pose.
 
     """
 
@@ -59,6 +64,7 @@ class RobotSpec:
     period: float = 0.05
     brake_max: float | None = None
     min_turn_radius: float | None = None
+    dead_time: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
@@ -68,6 +74,8 @@ class RobotSpec:
         if self.min_turn_radius is not None:
             r = _positive("min_turn_radius", self.min_turn_radius, allow_zero=True)
             object.__setattr__(self, "min_turn_radius", r if r > 0 else None)
+        object.__setattr__(self, "dead_time", _positive("dead_time", self.dead_time,
+                                                        allow_zero=True))
 
     def turn_limit(self, v: float) -> float:
         """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``v / min_turn_radius`` if smaller."""
@@ -241,6 +249,25 @@ class _Pool:
     def row(self, j: int) -> tuple[np.ndarray, float]:
         """(scores, free distance) of pool entry ``j``."""
         return self.scores[j], float(self.dist[j])
+
+
+def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
+                  dead_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points (M, 2) and goal (2,) in the robot frame ``dead_time`` [s] ahead.
+
+    The robot is assumed to keep the command (v [m/s], omega [rad/s]) it is executing
+    (:func:`mobo.geometry.arc_pose`); what it will see from there is what a command
+    issued now acts on when the plant lags by ``dead_time``.
+    """
+    from mobo.geometry import arc_pose
+
+    x, y, th = (float(a) for a in arc_pose(max(float(v), 0.0), float(omega), dead_time))
+    c, s = math.cos(th), math.sin(th)
+    p = np.asarray(points, float).reshape(-1, 2)
+    dx, dy = p[:, 0] - x, p[:, 1] - y
+    moved = np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+    gx, gy = float(goal[0]) - x, float(goal[1]) - y
+    return moved, np.array([c * gx + s * gy, -s * gx + c * gy])
 
 
 class Controller:
@@ -420,6 +447,9 @@ class Controller:
             val = getattr(obs, name)
             if not isinstance(val, (int, float, np.floating, np.integer)) or not math.isfinite(val):
                 raise ConfigError(name, f"must be a finite number, got {val!r}")
+        if self.robot.dead_time > 0:
+            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
+                                      self.robot.dead_time)
         s = Situation(pts, goal, float(obs.v), float(obs.omega), self._prev[0], self._prev[1],
                       self.geometry_spec, self.sensing_range)
         return s, dropped

@@ -64,6 +64,14 @@ _S_T = _SLAY[pb.BodyFields.TORQUE][0]
 _group_counter = [0x5A4E0000]
 
 
+#: Turn-rate lag of the gait published in the snake's RobotSpec [s]. A step of the commanded
+#: turn rate shows in the chassis heading after about 0.5 s and settles after about 1.5 s
+#: (docs/results.md, "Acceptance", mechanism 1); 0.7 s is the first-order time constant of
+#: that response. Closed-loop sensitivity (docs/results.md): 0.3-0.7 s all help, >= 0.8 s
+#: over-predicts and hurts.
+DEAD_TIME = 0.7
+
+
 class SnakePlant:
     """A serpenoid snake robot seen by the controller through its virtual chassis.
 
@@ -100,6 +108,9 @@ class SnakePlant:
             moves faster than commanded), ``"speed"`` the speed (the turn is slower
             than commanded; a command to stop stops). See
             :meth:`~mobo.plants.gait.GaitModel.invert`.
+        dead_time: the turn-rate lag the published :class:`~mobo.controller.RobotSpec`
+            declares [s] (the controller plans from the pose predicted that far ahead;
+            0 switches the compensation off). See :data:`DEAD_TIME`.
 
     """
 
@@ -132,6 +143,7 @@ class SnakePlant:
         smooth_heading: bool = True,
         velocity: str = "measured",
         tight_turn: str = "turn",
+        dead_time: float = DEAD_TIME,
     ) -> None:
         if int(n_links) < 3:
             raise ConfigError("n_links", f"must be >= 3, got {n_links!r}")
@@ -150,7 +162,8 @@ class SnakePlant:
         self.spec = RobotSpec(radius=radius, v_max=self.gait.v_max,
                               omega_max=self.gait.omega_max, accel_max=accel_max,
                               alpha_max=alpha_max, period=period,
-                              min_turn_radius=self.gait.min_turn_radius)
+                              min_turn_radius=self.gait.min_turn_radius,
+                              dead_time=dead_time)
         self.space = space
         self.n = n = int(n_links)
         self.L = L = float(link_length)
