@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from mobo.exceptions import ConfigError
+from mobo.geometry import arc_distance, arc_pose
 
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:
@@ -259,8 +260,6 @@ def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
     (:func:`mobo.geometry.arc_pose`); what it will see from there is what a command
     issued now acts on when the plant lags by ``dead_time``.
     """
-    from mobo.geometry import arc_pose
-
     x, y, th = (float(a) for a in arc_pose(max(float(v), 0.0), float(omega), dead_time))
     c, s = math.cos(th), math.sin(th)
     p = np.asarray(points, float).reshape(-1, 2)
@@ -461,8 +460,6 @@ class Controller:
         the disc could travel furthest in a straight line; ties go to the smallest
         turn. The turn rate is the window's extreme toward it.
         """
-        from mobo.geometry import arc_distance
-
         headings = np.linspace(-np.pi, np.pi, 37)[:-1]
         c, sn = np.cos(headings), np.sin(headings)
         px, py = s.points[:, 0], s.points[:, 1]

@@ -296,17 +296,34 @@ class CostToGo:
             hit = self._descent[key] = self._descend(i, j, float(length))
         return list(hit)
 
+    def _entry(self, i: int, j: int) -> tuple[int, int] | None:
+        """The cell a descent from (i, j) starts in, or ``None`` (no way out).
+
+        (i, j) itself if it has a finite cost, else the cheapest finite cell within 0.5 m.
+        """
+        cost = self.cost
+        if math.isfinite(cost[i, j]):
+            return i, j
+        nx, ny = self.grid.shape
+        k = int(math.ceil(0.5 / self.grid.resolution))
+        a0, a1, b0, b1 = max(i - k, 0), min(i + k + 1, nx), max(j - k, 0), min(j + k + 1, ny)
+        patch = cost[a0:a1, b0:b1]
+        if not np.isfinite(patch).any():
+            return None
+        pi, pj = np.unravel_index(int(np.argmin(patch)), patch.shape)
+        return a0 + int(pi), b0 + int(pj)
+
+    def reachable(self, x: float, y: float) -> bool:
+        """Whether a path to the goal starts at (x, y) [m] or within 0.5 m of it."""
+        return self._entry(*self.grid.cell(x, y)) is not None
+
     def _descend(self, i: int, j: int, length: float) -> list[tuple[float, float]]:
         nx, ny = self.grid.shape
         cost = self.cost
-        if not math.isfinite(cost[i, j]):
-            k = int(math.ceil(0.5 / self.grid.resolution))
-            a0, a1, b0, b1 = max(i - k, 0), min(i + k + 1, nx), max(j - k, 0), min(j + k + 1, ny)
-            patch = cost[a0:a1, b0:b1]
-            if not np.isfinite(patch).any():
-                return [self.grid.centre(i, j)]
-            pi, pj = np.unravel_index(int(np.argmin(patch)), patch.shape)
-            i, j = a0 + int(pi), b0 + int(pj)
+        entry = self._entry(i, j)
+        if entry is None:
+            return [self.grid.centre(i, j)]
+        i, j = entry
         out = [self.grid.centre(i, j)]
         res = self.grid.resolution
         travelled = 0.0

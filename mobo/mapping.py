@@ -168,7 +168,6 @@ class OccupancyGrid:
         along = s[None, :] <= free_len[:, None]
         xs = (sx + ca[:, None] * s[None, :])[along]
         ys = (sy + sa[:, None] * s[None, :])[along]
-        before = self.occupied_mask
         nx, ny = self.grid.shape
         hi_, hj, _ = self._cells(sx + r[hit] * ca[hit], sy + r[hit] * sa[hit])
         hit_codes = np.unique(hi_ * ny + hj)
@@ -176,11 +175,13 @@ class OccupancyGrid:
         free_codes = np.setdiff1d(np.unique(fi * ny + fj), hit_codes, assume_unique=True)
         flat = self.log_odds.reshape(-1)
         lo, hi = self.clamp
+        touched = np.concatenate((free_codes, hit_codes))  # disjoint: each updated once
+        before = flat[touched] > self.occupied
         if self.miss > 0 and free_codes.size:
             flat[free_codes] = np.maximum(flat[free_codes] - self.miss, lo)
         if hit_codes.size:
             flat[hit_codes] = np.minimum(flat[hit_codes] + self.hit, hi)
-        changed = bool((self.occupied_mask != before).any())
+        changed = bool(((flat[touched] > self.occupied) != before).any())
         if changed:
             self.version += 1
         return changed
@@ -372,10 +373,7 @@ class MapGuide:
         self._plan()
         f = self.cost_to_go
         assert f is not None
-        i, j = f.grid.cell(x, y)
-        k = int(math.ceil(0.5 / f.grid.resolution))
-        patch = f.cost[max(i - k, 0):i + k + 1, max(j - k, 0):j + k + 1]
-        if not np.isfinite(patch).any():
+        if not f.reachable(x, y):
             return self.goal
         return f.waypoint(x, y, self.lookahead, self.sight)
 

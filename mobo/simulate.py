@@ -553,9 +553,8 @@ def simulate(
     n_max = int(math.ceil(limit / period - 1e-9))
     names = [b.name for b in getattr(ctrl, "behaviours", [])]
     ts = [0.0]
-    poses = [tuple(robot.pose())]
-    pose_buf = np.empty((n_max + 1, 3))  # the poses as an array, for the stuck test
-    pose_buf[0] = poses[0]
+    poses = np.empty((n_max + 1, 3))  # filled period by period (the stuck test reads it)
+    poses[0] = robot.pose()
     clear = [float(robot.clearance())]
     measured: list[tuple[float, float]] = []
     commands: list[tuple[float, float]] = []
@@ -576,7 +575,7 @@ def simulate(
 
     outcome = "timeout"
     t = 0.0
-    x, y, th = poses[0]
+    x, y, th = (float(p) for p in poses[0])
     if math.hypot(gx - x, gy - y) <= scn.goal_tolerance:
         n_max = 0
         outcome = "success"
@@ -645,8 +644,7 @@ def simulate(
         npts.append(int(np.asarray(pts).shape[0]))
         new_pose = tuple(robot.pose())
         ts.append(t)
-        poses.append(new_pose)
-        pose_buf[k + 1] = new_pose
+        poses[k + 1] = new_pose
         clear.append(float(robot.clearance()))
         if record:
             outlines.append((t, robot.outline()))
@@ -659,7 +657,7 @@ def simulate(
         elif math.hypot(gx - new_pose[0], gy - new_pose[1]) <= scn.goal_tolerance:
             done = "collision" if contacts else "success"
         elif stuck_n and k + 1 >= stuck_n:
-            p = pose_buf[k + 1 - stuck_n:k + 2, :2]
+            p = poses[k + 1 - stuck_n:k + 2, :2]
             if float(np.max(np.hypot(p[:, 0] - new_pose[0], p[:, 1] - new_pose[1]))) < \
                     stuck_distance:
                 done = "stuck"
@@ -671,7 +669,7 @@ def simulate(
         if n_max > 0:
             outcome = "timeout"
 
-    pose_arr = np.asarray(poses, float).reshape(-1, 3)
+    pose_arr = poses[:len(ts)].copy()
     ep = Episode(
         scenario=scn.name, method=str(getattr(ctrl, "method_name", method)), plant=scn.plant,
         seed=seed, solver=str(getattr(ctrl, "solver_name", solver)), period=period,
