@@ -15,6 +15,9 @@ from mobo.lab.compare import DEFAULT_METHODS, Job, make_jobs, run_jobs
 from mobo.lab.files import atomic_write_json, check_output
 from mobo.sim.loop import GUIDE_MODES
 
+#: Training worlds of ``mobo compare --split train`` by default.
+TRAIN_WORLDS = 40
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``mobo compare``."""
@@ -46,12 +49,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Table 1 columns: the paper's quantities (docs/metrics.md) or the "
                              "first tables' (minimum clearance, maximum deviation, decision "
                              "time as t) (default: %(default)s)")
-    parser.add_argument("--split", choices=("test",), default=None,
-                        help="run the held-out test split instead of scenarios: the generator "
-                             "templates at the fixed test seeds (docs/tuning.md)")
+    parser.add_argument("--split", choices=("test", "train"), default=None,
+                        help="run a split instead of scenarios: 'test' = the held-out "
+                             "generator templates at the fixed test seeds, 'train' = training "
+                             "worlds (train-tagged scenarios and the templates at training "
+                             "seeds drawn with --seed0, the worlds mobo tune draws from) "
+                             "(docs/tuning.md)")
     parser.add_argument("--worlds-per-template", type=int, default=None, metavar="N",
                         help="with --split test: the first N worlds of each template "
-                             "(default: all 60)")
+                             "(default: all 60); with --split train: N worlds in all "
+                             f"(default: {TRAIN_WORLDS})")
     add_guide_argument(parser)
     add_preset_argument(parser, "each plant's, <plant> or <plant>-guided with --guide; "
                                 "'tuned': each method's tuned-<plant>-<method> (mobo tune)")
@@ -69,6 +76,11 @@ def _jobs(args: argparse.Namespace, scenarios: list[str], methods: list[str]) ->
 
         n = args.worlds_per_template or TEST_WORLDS_PER_TEMPLATE
         jobs = split_jobs(held_out_worlds(n), methods, plant, args.solver, args.time_limit)
+    elif args.split == "train":
+        from mobo.lab.splits import split_jobs, training_worlds
+
+        worlds = training_worlds(args.worlds_per_template or TRAIN_WORLDS, seed=args.seed0)
+        jobs = split_jobs(worlds, methods, plant, args.solver, args.time_limit)
     else:
         jobs = make_jobs(scenarios, methods, seeds, plant, args.solver, args.time_limit)
     extra: dict[str, Any] = {}
@@ -109,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
         raise Interrupted(e.records, e.total, f"{len(e.records)} of {e.total} episodes "
                           f"finished; wrote their records to {args.json}") from None
     wall = time.perf_counter() - t0
-    what = (f"the held-out test split ({len(jobs) // len(methods)} worlds)" if args.split
+    split_name = "held-out test" if args.split == "test" else "training"
+    what = (f"the {split_name} split ({len(jobs) // len(methods)} worlds)" if args.split
             else f"{len(scenarios)} scenarios")
     print(f"# Table 1: {what} x {len(methods)} methods"
           + ("" if args.split else f" x {args.seeds} seed(s)")

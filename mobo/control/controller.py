@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobo.control.arrival import arrival_speed
 from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import Backend, BackendResult, Problem, exact_select, score
 from mobo.control.behaviours import default_behaviours
@@ -136,6 +137,9 @@ class Controller:
         grid_shape: (nv, nw) of the dense grid back end (default (21, 31)).
         arrive_radius: goal distance [m] below which the controller stops with status
             ``"arrived"`` (default 0.05).
+        arrival: cap the dynamic window's speeds near the goal so the robot can reach it
+            instead of circling it (:mod:`mobo.control.arrival`; default True; False gives
+            the paper's controller, which has no such rule).
         polish: refine the NLP command by an exact compass search (default True).
         safety_margin: added to ``robot.radius`` in the clearance and admissibility
             geometry [m] (default :data:`DEFAULT_SAFETY_MARGIN`); the paper uses the bare
@@ -187,6 +191,7 @@ class Controller:
         warm_grid: tuple[int, int] = (7, 15),
         grid_shape: tuple[int, int] = (21, 31),
         arrive_radius: float = 0.05,
+        arrival: bool = True,
         polish: bool = True,
         window_center: str = "measured",
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
@@ -206,6 +211,9 @@ class Controller:
         self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
         self.sensing_range = positive("sensing_range", sensing_range)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
+        if not isinstance(arrival, bool):
+            raise ConfigError("arrival", f"must be True or False, got {arrival!r}")
+        self.arrival = arrival
         self.polish = bool(polish)
         self.window_center = _check_window_center(window_center)
         self._max_points, self.warm_grid, self._grid_shape = _check_sizes(max_points, warm_grid,
@@ -295,9 +303,16 @@ class Controller:
         return s, dropped
 
     def _window(self, s: Situation) -> Window:
-        """This cycle's dynamic window, around the measured or the previous command."""
+        """This cycle's dynamic window, around the measured or the previous command.
+
+        With ``arrival`` on, its speeds are capped by :func:`~mobo.control.arrival.arrival_speed`
+        (the robot can still reach the goal rather than circle it).
+        """
         centre = (s.v, s.omega) if self.window_center == "measured" else self._prev
-        return Window.around(self.robot, *centre)
+        window = Window.around(self.robot, *centre)
+        if not self.arrival:
+            return window
+        return window.capped(arrival_speed(self.robot, s.goal_distance, s.theta_target))
 
     def _freest_turn(self, s: Situation, window: Window) -> float:
         """The window's turn rate [rad/s] toward the freest direction.

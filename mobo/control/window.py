@@ -36,6 +36,17 @@ class Window:
             max(-spec.omega_max, omega - dw), min(spec.omega_max, omega + dw),
         )
 
+    def capped(self, v_cap: float) -> Window:
+        """This window with its speeds capped at ``v_cap`` [m/s] where it can reach it.
+
+        The cap lowers ``v_hi`` but never below ``v_lo`` (the robot cannot brake faster than
+        ``accel_max``: the window then holds the slowest reachable speed). Returns ``self``
+        when the cap is not binding (the same object: the window is unchanged bit for bit).
+        """
+        if not v_cap < self.v_hi:
+            return self
+        return Window(self.v_lo, max(self.v_lo, float(v_cap)), self.w_lo, self.w_hi)
+
     def clip(self, v: float, omega: float) -> tuple[float, float]:
         """Project a command into the window."""
         return (float(min(max(v, self.v_lo), self.v_hi)),
