@@ -59,6 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --split test: the first N worlds of each template "
                              "(default: all 60); with --split train: N worlds in all "
                              f"(default: {TRAIN_WORLDS})")
+    parser.add_argument("--versus", default=None, metavar="METHOD",
+                        help="also print each method's success and contact-free rate paired "
+                             "with METHOD's on the same episodes: Wilson 95 %% intervals and "
+                             "the exact McNemar test (mobo.lab.paired)")
     add_guide_argument(parser)
     add_preset_argument(parser, "each plant's, <plant> or <plant>-guided with --guide; "
                                 "'tuned': each method's tuned-<plant>-<method> (mobo tune)")
@@ -97,6 +101,15 @@ def _jobs(args: argparse.Namespace, scenarios: list[str], methods: list[str]) ->
     return jobs
 
 
+def _print_paired(records: list[dict[str, Any]], reference: str) -> None:
+    """The paired tables of ``--versus``: success and contact-free rate against ``reference``."""
+    from mobo.lab.paired import paired_markdown, paired_table
+
+    for field in ("success", "contact_free"):
+        print(f"\n{field} paired with {reference} (Wilson 95 %, exact McNemar):\n")
+        print(paired_markdown(paired_table(records, reference, field), reference, field))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``mobo compare``."""
     from mobo.lab.metrics import outcome_matrix_markdown, table1_markdown
@@ -110,6 +123,9 @@ def run(args: argparse.Namespace) -> int:
     for s in scenarios:
         load_scenario(s)  # fail early on a bad name or file
     methods = parse_methods(args.methods)
+    if args.versus is not None and args.versus not in methods:
+        raise ConfigError("versus", f"{args.versus!r} is not among --methods "
+                                    f"({', '.join(methods)})")
     jobs = _jobs(args, scenarios, methods)
     t0 = time.perf_counter()
     try:
@@ -133,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
     if args.per_scenario:
         print()
         print(outcome_matrix_markdown(records))
+    if args.versus:
+        _print_paired(records, args.versus)
     sim = sum(r["time_s"] for r in records)
     print(f"\n{len(records)} episodes, {sim:.0f} s simulated in {wall:.0f} s wall "
           + ("(t is the controller's decision time per cycle, in ms)" if args.columns ==
