@@ -30,7 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="robot outline interval in the figure [s] (default: %(default)s)")
     parser.add_argument("--json", metavar="OUT", default=None,
                         help="write the full episode (trajectory, commands, ...) as JSON")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    parser.add_argument("--log", metavar="FILE.jsonl", default=None,
+                        help="write the per-cycle log (JSON lines: pose, command, weights, "
+                             "scores, safety verdict per cycle; docs/logs.md)")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing --json or --log file")
     add_guide_argument(parser)
     add_preset_argument(parser, "the plant's, <plant> or <plant>-guided with --guide")
 
@@ -64,14 +68,21 @@ def run(args: argparse.Namespace) -> int:
     from mobo.lab.metrics import episode_record
     from mobo.sim.loop import simulate
 
-    for option, path in (("--plot", args.plot), ("--gif", args.gif), ("--json", args.json)):
+    outputs = (("--plot", args.plot), ("--gif", args.gif), ("--json", args.json),
+               ("--log", args.log))
+    for option, path in outputs:
         if path:
-            check_output(path, option, overwrite=args.force or option != "--json")
+            check_output(path, option, overwrite=args.force or option not in ("--json", "--log"))
     check_preset(args.preset)
     record = bool(args.plot or args.gif or args.json)
+    log = None
+    if args.log:
+        from mobo.lab.cyclelog import CycleLog
+
+        log = CycleLog(args.log, overwrite=args.force)
     ep = simulate(args.scenario, method=args.method, plant=args.plant, seed=args.seed,
                   solver=args.solver, record=record, time_limit=args.time_limit,
-                  guide=GUIDE_MODES[args.guide], preset=args.preset)
+                  guide=GUIDE_MODES[args.guide], preset=args.preset, log=log)
     rec = episode_record(ep)
     print(summary(ep, rec))
     if args.plot:
@@ -90,4 +101,6 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(args.json, json.dumps({"record": rec,
                                                  "episode": ep.to_dict(outlines=True)}))
         print(f"wrote {args.json}")
+    if log is not None:
+        print(f"wrote {args.log} ({log.written} cycles)")
     return 0

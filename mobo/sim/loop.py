@@ -400,9 +400,12 @@ def _moving_outlines(world: Any) -> list[Any]:
     return [_outline_tuple(o) for o in world.obstacles_outline() if o.moving]
 
 
-def _run(lp: _Loop, record: bool, timing: dict[str, float],
-         clock: Callable[[], float]) -> tuple[EpisodeBuilder, Outcome, float]:
-    """Run the periods; the recorded trace, the outcome and the end time [s]."""
+def _run(lp: _Loop, record: bool, timing: dict[str, float], clock: Callable[[], float],
+         log: Any = None) -> tuple[EpisodeBuilder, Outcome, float]:
+    """Run the periods; the recorded trace, the outcome and the end time [s].
+
+    ``log`` (``simulate``'s) gets every period's observation and command.
+    """
     robot, world = lp.robot, lp.world
     period = robot.spec.period
     dt = period / lp.n_sub
@@ -428,9 +431,10 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float],
         obs_goal = point_to_frame(p.target[0], p.target[1], pose)
         v_m, w_m = robot.velocity()
         c1 = clock()
-        cmd = lp.ctrl.step(Observation(p.points, obs_goal, float(v_m), float(w_m)))
+        obs = Observation(p.points, obs_goal, float(v_m), float(w_m))
+        cmd = lp.ctrl.step(obs)
         c2 = clock()
-        t = _advance(lp, k, cmd, dt)
+        t_k, t = t, _advance(lp, k, cmd, dt)
         c3 = clock()
         timing["sensor"] += (ca - c0) + (c1 - cb)
         timing["controller"] += c2 - c1
@@ -439,6 +443,9 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float],
                      p.target if p.guided else None, robot.pose(), float(robot.clearance()))
         if record:
             trace.outline(t, robot.outline(), _moving_outlines(world) if world.moving else None)
+        if log is not None:
+            log.cycle(obs, cmd, t=t_k, pose=pose, waypoint=p.target if p.guided else None,
+                      sensed=p.sensed)
         done = lp.termination.check(trace.poses, k, lp.log.contacts)
         timing["record"] += clock() - c3
         if done is not None:
@@ -490,6 +497,21 @@ def _episode(lp: _Loop, trace: EpisodeBuilder, outcome: Outcome, t: float, metho
         markers=[(m.label, m.x, m.y) for m in scn.markers], options=_options(lp))
 
 
+def _log_header(lp: _Loop, method: str, solver: str) -> dict[str, Any]:
+    """The header fields of a cycle log that the loop knows (``simulate``'s ``log``)."""
+    scn, spec, pre = lp.scn, lp.robot.spec, lp.preset
+    return {
+        "scenario": scn.name, "scenario_path": scn.path, "plant": scn.plant,
+        "method": str(getattr(lp.ctrl, "method_name", method)),
+        "solver": str(getattr(lp.ctrl, "solver_name", solver)), "preset": pre.name,
+        "preset_hash": pre.digest(), "seed": lp.seed, "world_seed": lp.world.seed,
+        "period": spec.period, "radius": spec.radius, "v_max": spec.v_max,
+        "omega_max": spec.omega_max, "start": list(scn.start[:3]),
+        "goal_world": [scn.goal[0], scn.goal[1]], "goal_tolerance": scn.goal_tolerance,
+        "time_limit": lp.limit, "guided": lp.guide is not None,
+    }
+
+
 def simulate(
     scenario: Scenario | str | os.PathLike[str], method: str = "iwgp", plant: str | None = None,
     seed: int | None = None, solver: str = "ipopt",
@@ -503,7 +525,7 @@ def simulate(
     voxel: float | _FromPreset = FROM_PRESET,
     memory: bool | dict[str, Any] | ObstacleMemory | None | _FromPreset = FROM_PRESET,
     guide: bool | dict[str, Any] | WaypointGuide | None = False,
-    preset: str | Preset | None = None,
+    preset: str | Preset | None = None, log: Any = None,
 ) -> Episode:
     """Run one closed-loop episode (the module docstring lists the steps of a period).
 
@@ -530,6 +552,10 @@ def simulate(
         guide: the heading target's guide (:func:`make_guide`): ``True``/a dict: the scan map,
             or any ``waypoint(pose)`` object; ``False``: the goal (the paper's reactive loop).
         preset: name or :class:`~mobo.sim.presets.Preset` (``None``: the plant's default).
+        log: a per-cycle recorder, e.g. :class:`mobo.lab.cyclelog.CycleLog` (any object with
+            ``begin(**header)``, ``cycle(obs, cmd, t=, pose=, waypoint=, sensed=)``,
+            ``close(outcome, **end)`` and ``abort()``): it gets the header after set-up,
+            every period, and the end; on an error it is aborted. It changes no episode.
 
     Returns:
         The :class:`Episode`; ``options["preset"]`` and ``["preset_hash"]`` name the preset.
@@ -539,14 +565,35 @@ def simulate(
         ScenarioError, UnknownNameError: from the scenario, plant, sensor or preset lookup.
 
     """
+    kw = dict(controller=controller, substeps=substeps, time_limit=time_limit, guide=guide,
+              stop_on_contact=stop_on_contact, stuck_time=stuck_time,
+              stuck_distance=stuck_distance, world_seed=world_seed, inside_margin=inside_margin,
+              voxel=voxel, memory=memory, preset=preset)
+    return _simulate(lambda: _setup(scenario, method, plant, seed, solver, controller_options,
+                                    plant_params, kw), method, solver, record, log)
+
+
+def _simulate(setup: Callable[[], _Loop], method: str, solver: str, record: bool,
+              log: Any) -> Episode:
+    """``simulate`` after its keywords are gathered: set-up, the loop, the episode, the log.
+
+    ``log`` (or ``None``) gets the header, every period and the end; any error (Ctrl-C
+    included), in the set-up too, aborts it.
+    """
     t_start = time.perf_counter()
-    lp = _setup(scenario, method, plant, seed, solver, controller_options, plant_params, dict(
-        controller=controller, substeps=substeps, time_limit=time_limit, guide=guide,
-        stop_on_contact=stop_on_contact, stuck_time=stuck_time, stuck_distance=stuck_distance,
-        world_seed=world_seed, inside_margin=inside_margin, voxel=voxel, memory=memory,
-        preset=preset))
-    timing = dict.fromkeys(("sensor", "guide", "controller", "physics", "record"), 0.0)
-    trace, outcome, t = _run(lp, record, timing, time.perf_counter)
-    ep = _episode(lp, trace, outcome, t, method, solver, record)
+    try:
+        lp = setup()
+        if log is not None:
+            log.begin(controller=lp.ctrl, **_log_header(lp, method, solver))
+        timing = dict.fromkeys(("sensor", "guide", "controller", "physics", "record"), 0.0)
+        trace, outcome, t = _run(lp, record, timing, time.perf_counter, log)
+        ep = _episode(lp, trace, outcome, t, method, solver, record)
+    except BaseException:
+        if log is not None:
+            log.abort()
+        raise
     ep.timing = {**timing, "total": time.perf_counter() - t_start}
+    if log is not None:
+        log.close(ep.outcome, t=ep.end_time, pose=ep.pose[-1], goal_distance=ep.goal_distance,
+                  contacts=[dataclasses.asdict(c) for c in ep.contacts])
     return ep
