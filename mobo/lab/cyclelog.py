@@ -111,8 +111,9 @@ class CycleLog:
     """Writes a cycle log as the run goes (the module docstring: atomic, bounded).
 
     Use it as a context manager or call :meth:`close` (keep the file) / :meth:`abort`
-    (discard it). ``simulate(..., log=CycleLog(path))`` calls :meth:`begin`, :meth:`cycle`
-    every period and :meth:`close` itself.
+    (discard it; also when the object is dropped unclosed).
+    ``simulate(..., log=CycleLog(path))`` calls :meth:`begin`, :meth:`cycle` every period
+    and :meth:`close` itself.
 
     Args:
         path: the ``.jsonl`` file to write.
@@ -229,6 +230,11 @@ class CycleLog:
             return
         self._fh = None
         self._stack.__exit__(RuntimeError, RuntimeError("aborted"), None)
+
+    def __del__(self) -> None:
+        """A log dropped without :meth:`close` is discarded (its temporary file removed)."""
+        with contextlib.suppress(Exception):
+            self.abort()
 
     def __enter__(self) -> CycleLog:
         return self
@@ -379,8 +385,8 @@ def _parse_cycle(rec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _decode(raw: bytes, i: int, last: bool) -> dict[str, Any]:
-    """Line ``i``'s JSON object (raises :class:`_Bad` with the reason)."""
+def _decode(raw: bytes, last: bool) -> dict[str, Any]:
+    """A line's JSON object (raises :class:`_Bad` with the reason); ``last``: no newline."""
     try:
         rec = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
@@ -390,6 +396,76 @@ def _decode(raw: bytes, i: int, last: bool) -> dict[str, Any]:
     if not isinstance(rec, dict):
         raise _Bad("not a JSON object")
     return rec
+
+
+#: Header and end fields with a known shape: name -> (kind, length); others pass as they are.
+_SHAPES: dict[str, tuple[str, int]] = {
+    "period": ("num", 1), "radius": ("num", 1), "v_max": ("num", 1), "omega_max": ("num", 1),
+    "goal_tolerance": ("num", 1), "time_limit": ("num", 1), "t": ("num", 1),
+    "goal_distance": ("num", 1), "start": ("vec", 3), "goal_world": ("vec", 2),
+    "pose": ("vec", 3), "seed": ("int", 1), "world_seed": ("int", 1), "cycles": ("int", 1),
+    "written": ("int", 1), "dropped": ("int", 1), "scenario": ("str", 1),
+    "scenario_path": ("str", 1), "plant": ("str", 1), "method": ("str", 1),
+    "solver": ("str", 1), "preset": ("str", 1), "preset_hash": ("str", 1),
+    "outcome": ("str", 1),
+}
+
+
+def _check_value(rec: dict[str, Any], key: str) -> None:
+    """Raise :class:`_Bad` naming ``key`` when its value does not have its known shape."""
+    kind, n = _SHAPES[key]
+    val = rec[key]
+    if val is None:
+        return
+    if kind == "num":
+        _field_num(rec, key)
+    elif kind == "vec":
+        _field_vec(rec, key, n)
+    elif kind == "int" and (isinstance(val, bool) or not isinstance(val, int)):
+        raise _Bad(f"{key}: must be an integer, got {val!r:.60}")
+    elif kind == "str" and not isinstance(val, str):
+        raise _Bad(f"{key}: must be a string, got {val!r:.60}")
+
+
+def _check_special(rec: dict[str, Any]) -> None:
+    """The header's ``intervals`` and the end line's ``contacts`` (raise :class:`_Bad`)."""
+    iv = rec.get("intervals")
+    if "intervals" in rec and not (isinstance(iv, dict) and all(
+            isinstance(v, list) and len(v) == 2 for v in iv.values())):
+        raise _Bad(f"intervals: must map behaviour names to [low, high], got {iv!r:.60}")
+    if isinstance(iv, dict):
+        for name in iv:
+            _field_vec(iv, name, 2)
+    contacts = rec.get("contacts")
+    if "contacts" in rec and not isinstance(contacts, list):
+        raise _Bad(f"contacts: must be a list, got {contacts!r:.60}")
+    for i, c in enumerate(contacts or ()):
+        if not isinstance(c, dict):
+            raise _Bad(f"contacts[{i}]: must be an object with t, x, y, step")
+        for key in ("t", "x", "y"):
+            try:
+                _field_num(c, key)
+            except _Bad as e:
+                raise _Bad(f"contacts[{i}].{e}") from None
+
+
+def _clean(rec: dict[str, Any], line: int, problems: list[BadLine]) -> dict[str, Any]:
+    """``rec`` without the fields that do not validate (each one listed in ``problems``)."""
+    out = dict(rec)
+    for key in [k for k in rec if k in _SHAPES]:
+        try:
+            _check_value(rec, key)
+        except _Bad as e:
+            problems.append(BadLine(line, f"{e} (field ignored)"))
+            del out[key]
+    for key in ("intervals", "contacts"):
+        if key in rec:
+            try:
+                _check_special({key: rec[key]})
+            except _Bad as e:
+                problems.append(BadLine(line, f"{e} (field ignored)"))
+                del out[key]
+    return out
 
 
 def _check_header(path: Path, rec: dict[str, Any] | None, why: str | None) -> dict[str, Any]:
@@ -404,12 +480,6 @@ def _check_header(path: Path, rec: dict[str, Any] | None, why: str | None) -> di
     if version > VERSION:
         raise ConfigError("log", f"{path}:1: version {version} is newer than this mobo "
                           f"reads (up to {VERSION}); upgrade mobo")
-    period = rec.get("period")
-    if period is not None:
-        try:
-            number("period", period)
-        except ConfigError as e:
-            raise ConfigError("log", f"{path}:1: {e}") from None
     return rec
 
 
@@ -451,19 +521,46 @@ class _Columns:
             arr("waypoint", 2), end, tuple(problems))
 
 
-def _read_lines(path: Path) -> list[bytes]:
+def _header_line(path: Path, fh: IO[bytes]) -> dict[str, Any]:
+    """Line 1 of an open log, checked (:func:`_check_header`)."""
+    raw = fh.readline()
+    first: dict[str, Any] | None = None
+    why: str | None = None
     try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise ConfigError("log", f"cannot read {path}: {e.strerror or e}") from e
-    lines = raw.split(b"\n")
-    if lines and lines[-1] == b"":
-        lines.pop()
-    return lines
+        first = _decode(raw, not raw.endswith(b"\n")) if raw.strip() else None
+    except _Bad as e:
+        why = str(e)
+    return _check_header(path, first, why)
+
+
+def _body(fh: IO[bytes], cols: _Columns, problems: list[BadLine]) -> tuple[dict[str, Any] | None,
+                                                                           int]:
+    """Read the lines after the header into ``cols``; the end line and the last line number."""
+    end, i = None, 1
+    for i, raw in enumerate(fh, 2):
+        if not raw.strip():
+            continue
+        try:
+            rec = _decode(raw, not raw.endswith(b"\n"))
+            kind = rec.get("type")
+            if end is not None:
+                raise _Bad(f"a {kind!r:.40} line after the end line")
+            if kind == "cycle":
+                cols.add(_parse_cycle(rec))
+            elif kind == "end":
+                end = _clean(rec, i, problems)
+            else:
+                raise _Bad(f"type: must be 'cycle' or 'end', got {kind!r:.40}")
+        except _Bad as e:
+            problems.append(BadLine(i, str(e)))
+    return end, i
 
 
 def read_cycle_log(path: str | os.PathLike[str]) -> CycleLogData:
-    """Read and validate a cycle log; bad lines are skipped and listed in ``problems``.
+    """Read and validate a cycle log, line by line; bad lines are skipped and listed.
+
+    A header or end field of a known name whose value has the wrong shape is dropped and
+    listed too (the line is kept).
 
     Raises:
         ConfigError: the file cannot be read, its first line is not a cycle-log header, or
@@ -471,34 +568,17 @@ def read_cycle_log(path: str | os.PathLike[str]) -> CycleLogData:
 
     """
     p = Path(path)
-    lines = _read_lines(p)
-    first: dict[str, Any] | None = None
-    why: str | None = None
+    problems: list[BadLine] = []
+    cols = _Columns()
     try:
-        first = _decode(lines[0], 1, len(lines) == 1) if lines else None
-    except _Bad as e:
-        why = str(e)
-    header = _check_header(p, first, why)
-    cols, end, problems = _Columns(), None, []
-    for i, raw in enumerate(lines[1:], 2):
-        if not raw.strip():
-            continue
-        try:
-            rec = _decode(raw, i, i == len(lines))
-            kind = rec.get("type")
-            if end is not None:
-                raise _Bad(f"a {kind!r} line after the end line")
-            if kind == "cycle":
-                cols.add(_parse_cycle(rec))
-            elif kind == "end":
-                end = rec
-            else:
-                raise _Bad(f"type: must be 'cycle' or 'end', got {kind!r:.40}")
-        except _Bad as e:
-            problems.append(BadLine(i, str(e)))
+        with open(p, "rb") as fh:
+            header = _clean(_header_line(p, fh), 1, problems)
+            end, last = _body(fh, cols, problems)
+    except OSError as e:
+        raise ConfigError("log", f"cannot read {p}: {e.strerror or e}") from e
     if end is None:
-        problems.append(BadLine(len(lines) + 1, "truncated: no end line (the run did not "
-                                                "finish writing, or the file was cut)"))
+        problems.append(BadLine(last + 1, "truncated: no end line (the run did not finish "
+                                          "writing, or the file was cut)"))
     return cols.build(p, header, end, problems)
 
 
