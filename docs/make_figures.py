@@ -71,6 +71,7 @@ def _replace_block(text: str, name: str, body: str) -> str:
 def main() -> None:
     from tqdm import tqdm
 
+    from mobo.lab.captions import beyond_paper
     from mobo.lab.metrics import outcome_matrix_markdown, paper_table1_markdown, table1_markdown
     from mobo.lab.plots import plot_episode, plot_paths
     from mobo.lab.pool import imap_unordered
@@ -108,7 +109,7 @@ def main() -> None:
     for p in plants:
         rows = [recs[j] for j in jobs if j[2] == p]
         (FIG / f"records_{tag}{p}.json").write_text(json.dumps(rows, indent=1) + "\n")
-        md = table1_markdown(rows, extended=True)
+        md = table1_markdown(rows, extended=True) + "\n\n" + beyond_paper(rows)
         text = _replace_block(text, f"table1_{tag}{p}", md)
         text = _replace_block(text, f"outcomes_{tag}{p}", outcome_matrix_markdown(rows))
         print(f"\n## {p}\n\n{md}\n\n{outcome_matrix_markdown(rows)}")

@@ -112,6 +112,7 @@ def _print_paired(records: list[dict[str, Any]], reference: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``mobo compare``."""
+    from mobo.lab.captions import beyond_paper
     from mobo.lab.metrics import outcome_matrix_markdown, table1_markdown
     from mobo.sim.scenario import list_scenarios, load_scenario
 
@@ -146,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
           + ("" if args.guide == "none" else f", guide {args.guide}")
           + ("" if args.preset is None else f", preset {args.preset}") + "\n")
     print(table1_markdown(records, extended=args.extended, columns=args.columns))
+    print("\n" + beyond_paper(records))
     if args.per_scenario:
         print()
         print(outcome_matrix_markdown(records))
