@@ -43,7 +43,7 @@ import numpy as np
 
 from mobo.exceptions import ConfigError
 from mobo.lab.files import BadLine, atomic_path, check_output
-from mobo.types import as_points, integer, number
+from mobo.types import integer, number
 
 __all__ = ["FORMAT", "MAX_CYCLES", "VERSION", "CycleLog", "CycleLogData", "controller_header",
            "is_cycle_log", "read_cycle_log"]
@@ -55,17 +55,29 @@ VERSION = 1
 #: Default cap on the cycle lines of one log (at 0.05 s per cycle, 2.8 h of driving).
 MAX_CYCLES = 200_000
 
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
+
 
 def _num(x: Any) -> float | None:
     """A float for JSON, ``None`` for NaN and infinities (JSON has neither)."""
-    f = float(np.asarray(x, dtype=float).reshape(-1)[0])
+    f = x if type(x) is float else float(np.asarray(x, dtype=float).reshape(-1)[0])
     return f if math.isfinite(f) else None
 
 
 def _vec(x: Any, n: int) -> list[float | None]:
     """The first ``n`` values of ``x`` as JSON numbers."""
-    a = np.asarray(x, dtype=float).reshape(-1)
-    return [_num(a[i]) for i in range(n)]
+    vals = np.asarray(x, dtype=float).reshape(-1)[:n].tolist()
+    return [v if math.isfinite(v) else None for v in vals]
+
+
+def _count_points(points: Any) -> int:
+    """Finite (x, y) rows of an observation's points (0 for ``None`` or an empty array)."""
+    if points is None:
+        return 0
+    a = np.asarray(points, dtype=float)
+    if a.ndim != 2 or a.shape[0] == 0:
+        return 0
+    return int(np.isfinite(a).all(axis=1).sum())
 
 
 def _plain(x: Any) -> Any:
@@ -144,7 +156,7 @@ class CycleLog:
     def _line(self, rec: dict[str, Any]) -> None:
         if self._fh is None:
             raise ConfigError("log", f"{self.path}: the log is closed")
-        self._fh.write(json.dumps(rec, allow_nan=False, separators=(",", ":")) + "\n")
+        self._fh.write(_ENCODER.encode(rec) + "\n")
 
     def begin(self, controller: Any = None, **header: Any) -> None:
         """Write the header line: the constructor's fields, then these (later ones win).
@@ -192,7 +204,7 @@ class CycleLog:
             "free_distance": _num(diag["free_distance"]) if "free_distance" in diag else None,
             "safety": None if diag.get("safety") is None else str(diag["safety"]),
             "decision_time": _num(cmd.solve_time),
-            "n_points": int(as_points(obs.points)[0].shape[0]),
+            "n_points": _count_points(obs.points),
         }
         if "rejected" in diag:
             rec["rejected"] = _vec(diag["rejected"], 2)
