@@ -38,6 +38,11 @@ class Engine:
     fallback: Backend
     config: BackendConfig
 
+    def reset(self) -> None:
+        """Start a new episode: the back end's warm starts and the method's state."""
+        self.backend.reset()
+        self.method.reset()
+
 
 @dataclass(frozen=True)
 class EngineSettings:

@@ -20,6 +20,7 @@ the 61 x 91 dense-grid optimum), per back end:
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import shutil
@@ -64,14 +65,19 @@ _REFS: dict[str, list] = {}
 
 
 def replay(backend: str, method: str) -> list:
-    """(cycle, command, controller) for every cycle, cached for the module."""
+    """(cycle, command, controller, the method as it decided) for every cycle, cached.
+
+    The method is copied after each step: a method with state across cycles
+    (``iwgp-scheduled``'s weight filter) judges a cycle by that cycle's objective.
+    """
     key = (backend, method)
     if key not in _RUNS:
         ctrl = Controller(ROBOT, method=method, solver=backend)
         out = []
         for c in CYCLES:
             ctrl.previous = tuple(c["prev"])  # replay: the state the recorded cycle started from
-            out.append((c, ctrl.step(observation(c)), ctrl))
+            cmd = ctrl.step(observation(c))
+            out.append((c, cmd, ctrl, copy.deepcopy(ctrl.method)))
         _RUNS[key] = out
     return _RUNS[key]
 
@@ -93,13 +99,15 @@ def reference(method: str) -> list:
     return _REFS[method]
 
 
-PAIRS = [(b, m) for b in backend_names() for m in METHOD_NAMES]
+#: The paper's four methods and the scheduled reading of IWGP (docs/formulation.md).
+CONFORMANCE_METHODS = [*METHOD_NAMES, "iwgp-scheduled"]
+PAIRS = [(b, m) for b in backend_names() for m in CONFORMANCE_METHODS]
 
 
 @pytest.mark.parametrize(("backend", "method"), PAIRS)
 def test_command_finite_inside_limits_and_window(backend, method):
     """Every command is finite, inside the robot's limits and inside the dynamic window."""
-    for c, cmd, _ in replay(backend, method):
+    for c, cmd, *_ in replay(backend, method):
         assert math.isfinite(cmd.v) and math.isfinite(cmd.omega)
         assert 0.0 <= cmd.v <= ROBOT.v_max
         assert -ROBOT.omega_max <= cmd.omega <= ROBOT.omega_max
@@ -111,7 +119,7 @@ def test_command_finite_inside_limits_and_window(backend, method):
 @pytest.mark.parametrize(("backend", "method"), PAIRS)
 def test_decided_commands_are_exactly_admissible(backend, method):
     """A decided command runs one period and brakes before the obstacle: v T + v^2/2a <= D."""
-    for c, cmd, _ in replay(backend, method):
+    for c, cmd, *_ in replay(backend, method):
         if cmd.status in UNDECIDED:
             continue
         pts = np.array(c["points"], float).reshape(-1, 2)
@@ -125,7 +133,7 @@ def test_status_and_no_fallback(backend, method):
     """Statuses are known, the back end reports its own status, and it rarely falls back."""
     runs = replay(backend, method)
     fallbacks = 0
-    for _, cmd, _ in runs:
+    for _, cmd, *_ in runs:
         assert cmd.status in STATUSES
         if "backend_status" in cmd.diagnostics:
             assert isinstance(cmd.diagnostics["backend_status"], str)
@@ -138,11 +146,12 @@ def test_status_and_no_fallback(backend, method):
 def test_gap_to_dense_grid(backend, method):
     """The share of decided cycles within 1e-3 of the 61 x 91 grid meets the back end's bar."""
     gaps = []
-    for (_, cmd, ctrl), ref in zip(replay(backend, method), reference(method), strict=True):
+    for (_, cmd, ctrl, decided), ref in zip(replay(backend, method), reference(method),
+                                            strict=True):
         if cmd.status in UNDECIDED or ref is None:
             continue
         mine = np.array([cmd.scores[b.name] for b in ctrl.behaviours])
-        gaps.append(ctrl.method.gap(mine, ref))
+        gaps.append(decided.gap(mine, ref))
     g = np.array(gaps)
     # (98 of the recorded cycles are decided since the safety filter of issue 12 calls the
     # cycles where only turning in place is admissible "blocked")

@@ -76,6 +76,16 @@ class Behaviour(ABC):
     def expression(self, sym: SymbolicCandidate) -> Any:
         """Smooth CasADi SX expression of the score for the NLP."""
 
+    def urgency(self, situation: Situation) -> float | None:
+        """How much this behaviour is at stake in this cycle, in [0, 1]; ``None``: no measure.
+
+        Read by methods that schedule weights by the situation (``iwgp-scheduled``,
+        :mod:`mobo.control.methods.scheduled`): a behaviour with a measure gets more of its
+        weight range the more urgent it is; those without one share the rest. Default
+        ``None``.
+        """
+        return None
+
     def parameters(self) -> dict[str, int]:
         """Per-cycle NLP parameters this behaviour needs: name -> length."""
         return {}

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobo.control.behaviours.base import Behaviour
-from mobo.control.situation import Candidates, Plan, SymbolicCandidate, SymbolicPlan
+from mobo.control.situation import Candidates, Plan, Situation, SymbolicCandidate, SymbolicPlan
 
 
 class Clearance(Behaviour):
@@ -34,6 +34,19 @@ class Clearance(Behaviour):
         """Exact min(D, L) / L."""
         L = cands.situation.sensing_range
         return np.minimum(cands.distance, L) / L
+
+    def urgency(self, situation: Situation) -> float:
+        """Proximity 1 - min(D_near, L) / L, D_near the disc's gap to the nearest point [m].
+
+        0 with no point within L of the disc's edge, 1 when a point touches or is inside it
+        (the disc's radius includes the safety margin). Every point counts, behind included.
+        """
+        pts = situation.points
+        if pts.shape[0] == 0:
+            return 0.0
+        L = situation.sensing_range
+        gap = float(np.sqrt(np.einsum("ij,ij->i", pts, pts).min())) - situation.spec.radius
+        return 1.0 - min(max(gap, 0.0), L) / L
 
     def expression(self, sym: SymbolicCandidate) -> Any:
         """The surrogate free fraction (an NLP variable bounded by the per-point surrogates)."""

@@ -57,6 +57,10 @@ class Heading(Behaviour):
         e += 1.0
         return np.divide(1.0, e, out=e)
 
+    def urgency(self, situation: Situation) -> float:
+        """The heading error to the target, |theta_target| / pi, in [0, 1]."""
+        return abs(situation.theta_target) / math.pi
+
     def parameters(self) -> dict[str, int]:
         """The branch-shifted target bearing."""
         return {"heading.target": 1}

@@ -4,6 +4,7 @@ from mobo.control.methods.base import METHODS, Method, NLPResult, Program
 from mobo.control.methods.goal import Goal
 from mobo.control.methods.hierarchical import Hierarchical
 from mobo.control.methods.iwgp import IWGP
+from mobo.control.methods.scheduled import ScheduledIWGP
 from mobo.control.methods.weighted import Weighted
 
 #: The paper's four decision methods, in its Table 1 order (every table and default uses it).
@@ -29,4 +30,4 @@ def parse_methods(text: str) -> list[str]:
 
 
 __all__ = ["IWGP", "METHODS", "PAPER_METHODS", "Goal", "Hierarchical", "Method", "NLPResult",
-           "Program", "Weighted", "parse_methods"]
+           "Program", "ScheduledIWGP", "Weighted", "parse_methods"]

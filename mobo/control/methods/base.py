@@ -179,6 +179,12 @@ class Method(ABC):
         """Realised weights at the chosen command (n,); fixed weights by default."""
         return self.w.copy()
 
+    def reset(self) -> None:  # noqa: B027 - optional hook, a no-op by default
+        """Forget what the method keeps across cycles (new episode); stateless by default.
+
+        ``Controller.reset`` calls it through :meth:`mobo.control.engine.Engine.reset`.
+        """
+
     # ---- NLP face ---------------------------------------------------------------------------
     @abstractmethod
     def programs(self, b: list[Any], sym: SymbolicCandidate) -> dict[str, Program]:
