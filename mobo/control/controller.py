@@ -258,7 +258,7 @@ class Controller:
         return self._full.backend
 
     def reset(self) -> None:
-        """Start a new episode: forget the previous command, the plan and warm starts."""
+        """Start a new episode: forget the previous command, the plan, warm starts, method state."""
         self._prev = (0.0, 0.0)
         self._wait_for_late_solve()
         if self._planner is not None:
@@ -266,7 +266,7 @@ class Controller:
         if self.faults is not None:
             self.faults.reset()
         for engine in self._engines.values():
-            engine.backend.reset()
+            engine.reset()
 
     @property
     def previous(self) -> tuple[float, float]:
