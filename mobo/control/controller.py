@@ -27,6 +27,7 @@ from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
+from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.safety import SafetyFilter, admissible
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
@@ -289,7 +290,14 @@ class Controller:
         self._prev = (v, w)
 
     # ------------------------------------------------------------------------------------------
-    def _situation(self, obs: Observation) -> tuple[Situation, int]:
+    def _situation(self, obs: Observation) -> tuple[Situation, Reduction]:
+        """(situation, what was done to the points) of an observation.
+
+        The points are reduced before anything is scored (:mod:`mobo.control.pointset`,
+        docs/formulation.md, section 6.1): exactly (beyond reach, duplicates) and, above
+        :data:`~mobo.control.pointset.POINT_CAP` points, by a thinning whose cells' half
+        diagonal inflates this cycle's disc and margin (conservative).
+        """
         if not isinstance(obs, Observation):
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
         pts, dropped = as_points(obs.points)
@@ -298,9 +306,20 @@ class Controller:
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
-        s = Situation(pts, goal, v, omega, self._prev[0], self._prev[1],
-                      self.geometry_spec, self.sensing_range, self.safety_margin)
-        return s, dropped
+        red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
+        spec, margin = self.geometry_spec, self.safety_margin
+        if red.inflation > 0:
+            spec = dataclasses.replace(spec, radius=spec.radius + red.inflation)
+            margin += red.inflation
+        s = Situation(red.points, goal, v, omega, self._prev[0], self._prev[1], spec,
+                      self.sensing_range, margin)
+        return s, dataclasses.replace(red, non_finite=dropped)
+
+    def _filter(self, s: Situation) -> SafetyFilter:
+        """The safety filter of the cycle's disc: :attr:`safety`, or inflated by a thinning."""
+        if s.spec is self.geometry_spec:
+            return self.safety
+        return SafetyFilter(s.spec, margin=s.safety_margin)
 
     def _window(self, s: Situation) -> Window:
         """This cycle's dynamic window, around the measured or the previous command.
@@ -340,7 +359,7 @@ class Controller:
         where the robot can), then the turn rate closest to :meth:`_freest_turn`; if nothing is
         safe, the command with the most free arc beyond its stopping distance.
         """
-        v, w, _ = self.safety.brake(s.points, window, self._freest_turn(s, window))
+        v, w, _ = self._filter(s).brake(s.points, window, self._freest_turn(s, window))
         return v, w
 
     def _guard(self, s: Situation, v: float, w: float, status: Status, diag: dict[str, Any],
@@ -358,13 +377,14 @@ class Controller:
             when the caller scored (v, omega) already) and its status.
         """
         window = self._window(s)
-        vc, wc = self.safety.project(window, v, w)
+        safety = self._filter(s)
+        vc, wc = safety.project(window, v, w)
         c = (Candidates.scored([vc], [wc], s, [free]) if free is not None and (vc, wc) == (v, w)
              else Candidates([vc], [wc], s))
-        if bool(self.safety.admissible(c)[0]):
+        if bool(safety.admissible(c)[0]):
             diag["safety"] = "passed"
             return c, status
-        bv, bw, ok = self.safety.brake(s.points, window, self._freest_turn(s, window))
+        bv, bw, ok = safety.brake(s.points, window, self._freest_turn(s, window))
         diag.update(safety="braked", rejected=(vc, wc), brake_safe=ok)
         keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED)
         return Candidates([bv], [bw], s), (status if keep else Status.BLOCKED)
@@ -390,19 +410,20 @@ class Controller:
 
         """
         t0 = time.perf_counter()
-        s, dropped = self._situation(obs)
+        s, red = self._situation(obs)
+        dropped = red.non_finite
         engine = self._full
         if self.faults is not None:
             alive = self.faults.draw(len(self.all_behaviours))
             if len(alive) < max(self.faults.k, 1):
                 v, w = self._blocked(s, self._window(s))
                 return self._finish(engine, s, v, w, Status.FAULTED, t0,
-                                    {"dropped_points": dropped, "alive": list(alive),
-                                     "output_ok": False})
+                                    {"dropped_points": dropped, **red.report(),
+                                     "alive": list(alive), "output_ok": False})
             engine = self._engine(alive)
         window = self._window(s)
         diag: dict[str, Any] = {"dropped_points": dropped, "points": int(s.points.shape[0]),
-                                "solver": self.solver_name}
+                                **red.report(), "solver": self.solver_name}
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
             return self._finish(engine, s, v, w, Status.ARRIVED, t0, diag)
