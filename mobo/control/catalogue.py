@@ -19,8 +19,11 @@ from mobo.types import RobotSpec
 #: The comparison controllers after the paper's methods, in table order.
 PEER_METHODS = ("dwa", "vfh")
 
-#: Every decision maker's name in table order (the paper's four first).
-TABLE_ORDER = (*PAPER_METHODS, *PEER_METHODS)
+#: Other readings of the paper's methods, listed after them (docs/formulation.md).
+VARIANT_METHODS = ("iwgp-scheduled",)
+
+#: Every decision maker's name in table order (the paper's four first, then the variants).
+TABLE_ORDER = (*PAPER_METHODS, *VARIANT_METHODS, *PEER_METHODS)
 
 
 def names() -> list[str]:

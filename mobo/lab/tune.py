@@ -163,6 +163,25 @@ def _apply_iwgp(v: Mapping[str, Any], tables: dict[str, dict[str, Any]]) -> dict
     return {}
 
 
+#: The urgencies the scheduled reading of IWGP has a gain for (``Behaviour.urgency``).
+SCHEDULED_GAINS = ("clearance", "heading")
+
+
+def _apply_scheduled(v: Mapping[str, Any], tables: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    _aspirations(v, tables)
+    return {"time_constant": float(v["time_constant"]),
+            "gains": {b: float(v[f"{b}.gain"]) for b in SCHEDULED_GAINS}}
+
+
+def _start_scheduled(b: Mapping[str, Any], opts: Mapping[str, Any]) -> dict[str, Any]:
+    from mobo.control.methods.scheduled import DEFAULT_GAIN, DEFAULT_TIME_CONSTANT
+
+    gains = opts.get("gains") or {}
+    return {**_start_aspirations(b, {}),
+            "time_constant": opts.get("time_constant", DEFAULT_TIME_CONSTANT),
+            **{f"{n}.gain": gains.get(n, DEFAULT_GAIN) for n in SCHEDULED_GAINS}}
+
+
 def _start_aspirations(b: Mapping[str, Any], _: Mapping[str, Any]) -> dict[str, Any]:
     return {f"{n}.aspiration": b[n].aspiration for n in BEHAVIOUR_NAMES}
 
@@ -198,6 +217,11 @@ SPACES: dict[str, Space] = {
     "iwgp": Space(tuple(Param(f"{b}.high", 0.05, 1.0) for b in BEHAVIOUR_NAMES)
                   + tuple(Param(f"{b}.low_fraction", 0.0, 1.0) for b in BEHAVIOUR_NAMES)
                   + _ASPIRATIONS, _apply_iwgp, _start_iwgp),
+    # the scheduled reading keeps the paper's intervals (the schedule moves inside them)
+    "iwgp-scheduled": Space(tuple(Param(f"{b}.gain", 0.25, 4.0, log=True)
+                                  for b in SCHEDULED_GAINS)
+                            + (Param("time_constant", 0.0, 1.0, unit="s"),) + _ASPIRATIONS,
+                            _apply_scheduled, _start_scheduled),
 }
 
 
