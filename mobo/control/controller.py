@@ -123,6 +123,16 @@ def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
 class Controller:
     """Multi-objective behaviour-fusion controller: one :meth:`step` per control period.
 
+    Each cycle scores a bounded point set (:mod:`mobo.control.pointset`, docs/formulation.md,
+    section 6.1): points beyond reach (``max(L, the safety filter's cap) + radius``) and exact
+    duplicates are dropped, which changes no exact result; above
+    :data:`~mobo.control.pointset.POINT_CAP` points the rest are thinned to the centres of
+    square cells (side c, the finest that fits the cap; the points near enough to be touched
+    before the robot stops are kept), and that cycle's disc and safety margin are inflated by
+    the half-diagonal c / sqrt(2), so every command it calls safe is safe against every
+    point. ``Command.diagnostics`` reports ``points_in``, ``points_used`` and
+    ``point_reduction``.
+
     Args:
         robot: the robot's limits.
         method: decision method name: ``"weighted"``, ``"hierarchical"``, ``"goal"``,
