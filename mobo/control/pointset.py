@@ -49,6 +49,9 @@ POINT_CAP = 1024
 #: selection is unchanged by step 1 too.
 REACH_SLACK = 0.05
 
+#: Largest ``cap`` accepted (the packed cell keys of :func:`thin` assume it).
+MAX_CAP = 1 << 20
+
 #: Number of cell sides tried by the thinning: the coarsest (which always fits the cap) and
 #: its halvings; the finest that fits is used.
 THIN_LEVELS = 12
@@ -126,13 +129,13 @@ def reduce_points(points: NDArray[np.float64], spec: RobotSpec, sensing_range: f
         spec: the geometry spec (``radius`` includes the safety margin).
         sensing_range: L [m].
         horizon: prediction horizon of the controller [periods].
-        cap: most points returned (>= 64).
+        cap: most points returned (64 to :data:`MAX_CAP`).
 
     Returns:
         The :class:`Reduction`; ``points`` is the input array itself when nothing is dropped.
 
     """
-    cap = integer("cap", cap, 64)
+    cap = integer("cap", cap, 64, MAX_CAP)
     n_in = int(points.shape[0])
     if n_in == 0:
         return Reduction(points, points_in=0)
@@ -152,13 +155,13 @@ def reduce_points(points: NDArray[np.float64], spec: RobotSpec, sensing_range: f
 
 
 def unique_rows(pts: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``pts`` without exact duplicate rows, first occurrences in their order (the input if none).
+    """``pts`` without repeated rows, first occurrences in their order (the input if none).
 
-    Rows are compared bit for bit (0.0 and -0.0 differ: keeping both changes nothing).
+    Rows are compared as numbers (x, y): 0.0 and -0.0 are the same point.
     """
     if pts.shape[0] < 2:
         return pts
-    rows = np.ascontiguousarray(pts).view(np.dtype((np.void, 16))).reshape(-1)
+    rows = np.ascontiguousarray(pts).view(np.complex128).reshape(-1)
     _, first = np.unique(rows, return_index=True)
     if first.size == pts.shape[0]:
         return pts
@@ -184,18 +187,27 @@ def thin(pts: NDArray[np.float64], spec: RobotSpec, R: float,
     far = pts[~near]
     budget = cap - int(near.sum())
     c0 = 2.0 * R / (math.sqrt(budget) - 3.0)
+    # cell indices at the finest side; a coarser side's are a right shift (exact: the sides
+    # are powers of two apart, so floor(x / c_k) = floor(floor(x / c_fine) / 2^(fine - k)))
+    fine = np.floor(far / (c0 / 2.0 ** (THIN_LEVELS - 1))).astype(np.int64)
     lo, hi = 0, THIN_LEVELS - 1  # level lo fits; find the finest level that fits
     while lo < hi:
         mid = (lo + hi + 1) // 2
-        if _cells(far, c0 / 2.0 ** mid).shape[0] <= budget:
+        if _cells(fine >> (THIN_LEVELS - 1 - mid)).shape[0] <= budget:
             lo = mid
         else:
             hi = mid - 1
     cell = c0 / 2.0 ** lo
-    centres = (_cells(far, cell) + 0.5) * cell
+    centres = (_cells(fine >> (THIN_LEVELS - 1 - lo)) + 0.5) * cell
     return cell, np.concatenate([pts[near], centres])
 
 
-def _cells(pts: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
-    """The occupied cells (integer indices as floats, (C, 2), sorted) of side ``cell`` [m]."""
-    return np.unique(np.floor(pts / cell), axis=0)
+#: Offset and stride of the packed cell key: cell indices stay below 2^(THIN_LEVELS - 1)
+#: (sqrt(cap) - 3) / 2 < 2^21 in magnitude for cap <= MAX_CAP.
+_KEY = 1 << 21
+
+
+def _cells(ij: NDArray[np.int64]) -> NDArray[np.float64]:
+    """The distinct cells (C, 2) of integer cell indices (N, 2), sorted, as floats."""
+    key = np.unique((ij[:, 0] + _KEY) * (2 * _KEY) + (ij[:, 1] + _KEY))
+    return np.column_stack((key // (2 * _KEY) - _KEY, key % (2 * _KEY) - _KEY)).astype(float)
