@@ -1,8 +1,9 @@
 """Figures of episodes: the paper's Fig. 5/6 style path plot with weight and score panels.
 
-Reads :class:`~mobo.sim.loop.Episode` objects only (recorded with ``record=True`` for the
-obstacle and robot outlines). matplotlib is imported lazily with the ``Agg`` back end when no
-back end was chosen, so the functions work on headless machines.
+Reads :class:`~mobo.sim.loop.Episode` objects (recorded with ``record=True`` for the
+obstacle and robot outlines) and cycle logs (:class:`~mobo.lab.cyclelog.CycleLogData`: the
+``plot_log_*`` figures of ``mobo report FILE.jsonl``). matplotlib is imported lazily with
+the ``Agg`` back end when no back end was chosen, so the functions work on headless machines.
 """
 
 from __future__ import annotations
@@ -269,3 +270,109 @@ def animate_episode(ep: Any, path: str, fps: int = 10, speed: float = 4.0,
     plt.close(fig)
     return len(idx)
 
+
+
+# ----------------------------------------------------------------------------- cycle logs
+def _save(fig: Any, path: str) -> str:
+    """Save ``fig`` to ``path`` and close it (a replay writes several figures)."""
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def plot_log_path(data: Any, path: str,
+                  obstacles: Sequence[tuple[str, Any, float, bool]] = ()) -> str:
+    """The logged path over the world: obstacles, start, goal, guide waypoints, contacts.
+
+    Args:
+        data: a :class:`~mobo.lab.cyclelog.CycleLogData` (poses, header, end line).
+        path: the image file to write.
+        obstacles: outlines ``(kind, xy, radius, moving)`` at t = 0 (``()``: none drawn).
+
+    Returns:
+        ``path``.
+
+    """
+    plt = _plt()
+    h, end = data.header, data.end or {}
+    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    draw_obstacles(ax, obstacles)
+    xy = data.pose[:, :2]
+    ax.plot(xy[:, 0], xy[:, 1], color=METHOD_COLOURS.get(h.get("method"), "tab:red"), lw=1.5,
+            label="path")
+    goal = h.get("goal_world")
+    if isinstance(goal, list) and len(goal) == 2:
+        ax.plot(goal[0], goal[1], "g*", ms=12, label="goal")
+        if isinstance(h.get("goal_tolerance"), int | float):
+            ax.add_patch(_circle((goal[0], goal[1]), float(h["goal_tolerance"]), fc="none",
+                                 ec="tab:green", ls="--"))
+    if len(xy) and np.isfinite(xy[0]).all():
+        ax.plot(xy[0, 0], xy[0, 1], "ks", ms=6, label="start")
+    wp = data.waypoint[np.isfinite(data.waypoint).all(axis=1)]
+    if len(wp):
+        step = max(1, int(round(1.0 / float(h.get("period") or 1.0))))
+        ax.plot(wp[::step, 0], wp[::step, 1], ".", color="tab:purple", ms=3,
+                label="guide waypoint (1 s apart)")
+    for c in end.get("contacts") or []:
+        if isinstance(c, dict) and {"x", "y"} <= set(c):
+            ax.plot(c["x"], c["y"], "kx", ms=7, mew=2)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=7)
+    ax.set_title(f"{h.get('scenario')}: {h.get('method')}, {h.get('plant')} - "
+                 f"{end.get('outcome', 'unfinished')}")
+    return _save(fig, path)
+
+
+def plot_log_series(t: np.ndarray, series: dict[str, np.ndarray], path: str,
+                    ylabel: str) -> str:
+    """Per-behaviour values over time (the realised weights or the scores of a log).
+
+    Args:
+        t: (N,) decision times [s].
+        series: behaviour name -> (N,) values in [0, 1].
+        path: the image file to write.
+        ylabel: the y axis label (``weight``, ``score``).
+
+    Returns:
+        ``path``.
+
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.0, 2.6))
+    for name, vals in series.items():
+        ax.plot(t, vals, lw=1.0, label=name, color=BEHAVIOUR_COLOURS.get(name))
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    if series:
+        ax.legend(loc="upper right", ncol=len(series), fontsize=8)
+    return _save(fig, path)
+
+
+def plot_log_command(data: Any, path: str) -> str:
+    """Commanded and measured v [m/s] and omega [rad/s] of a cycle log over time.
+
+    Cycles whose command the safety filter replaced (``braked``) are marked.
+
+    Returns:
+        ``path``.
+
+    """
+    plt = _plt()
+    fig, axs = plt.subplots(2, 1, figsize=(8.0, 4.2), sharex=True)
+    braked = np.array([s == "braked" for s in data.safety], bool)
+    for i, (ax, lab) in enumerate(zip(axs, ("v [m/s]", "omega [rad/s]"), strict=True)):
+        ax.plot(data.t, data.command[:, i], lw=1.0, color="tab:blue", label="command")
+        ax.plot(data.t, data.measured[:, i], lw=0.8, color="0.5", ls="--", label="measured")
+        if braked.any():
+            ax.plot(data.t[braked], data.command[braked, i], "v", color="tab:red", ms=3,
+                    label="braked by the safety filter")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axs[0].legend(loc="upper right", fontsize=8)
+    axs[1].set_xlabel("t [s]")
+    return _save(fig, path)
