@@ -29,6 +29,7 @@ import numpy as np
 
 from mobo.control import native
 from mobo.exceptions import ConfigError
+from mobo.types import positive
 
 #: Default grid resolution [m] (a third of a BARN cell).
 RESOLUTION = 0.05
@@ -41,6 +42,12 @@ INFLATED_FACTOR = 25.0
 LOOKAHEAD = 1.0
 
 _NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+
+#: Most cells of one grid (the known-map A* field, :class:`CostToGo`): its build peaks at
+#: about 41 bytes a cell (measured: 10^6 cells, 41 MB), so 10^7 cells stay near 0.4 GB, under
+#: 1 GiB with the interpreter and the world; at the default 5 cm that is 158 m x 158 m (the
+#: BARN field: 106 x 276 cells).
+MAX_GRID_CELLS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,9 @@ class GridSpec:
             raise ConfigError("resolution", f"must be > 0 [m], got {self.resolution!r}")
         if len(self.shape) != 2 or min(self.shape) < 1:
             raise ConfigError("shape", f"must be two positive integers, got {self.shape!r}")
+        if self.shape[0] * self.shape[1] > MAX_GRID_CELLS:
+            raise ConfigError("shape", f"{self.shape[0]} x {self.shape[1]} cells, more than "
+                              f"the limit of {MAX_GRID_CELLS:g} (MAX_GRID_CELLS)")
 
     @classmethod
     def covering(cls, bounds: tuple[float, float, float, float],
@@ -71,6 +81,12 @@ class GridSpec:
         x0, y0, x1, y1 = (float(b) for b in bounds)
         if not (x1 > x0 and y1 > y0):
             raise ConfigError("bounds", f"must be (xmin, ymin, xmax, ymax), got {bounds!r}")
+        resolution = positive("resolution", resolution)
+        cells = ((x1 - x0) / resolution) * ((y1 - y0) / resolution)
+        if not cells <= MAX_GRID_CELLS:
+            raise ConfigError("resolution", f"a grid of {x1 - x0:g} m x {y1 - y0:g} m at "
+                              f"{resolution:g} m has {cells:.3g} cells, more than the limit of "
+                              f"{MAX_GRID_CELLS:g}: use a coarser resolution or smaller bounds")
         nx = int(math.ceil((x1 - x0) / resolution))
         ny = int(math.ceil((y1 - y0) / resolution))
         return cls((x0, y0), float(resolution), (nx, ny))

@@ -44,6 +44,15 @@ Pose = tuple[float, float, float]
 #: Most rays (beams) one sensor may cast per scan: each scan costs time and memory in
 #: proportion (a 360-beam laser is the largest shipped).
 MAX_RAYS = 10_000
+#: Longest ``max_range`` accepted [m]: beyond mobile-robot lasers (the shipped BARN laser has
+#: 30 m, long-range units 100-300 m). The scan map samples each ray every half cell up to its
+#: range (``MapGuide.hit_range`` is the laser's range in the BARN runs), so memory grows with
+#: rays x range: see :data:`MAX_SCAN_LENGTH`.
+MAX_RANGE = 1000.0
+#: Most ray length one scan may sum, rays x ``max_range`` [m]: 1e5 m is 4e6 samples at the
+#: scan map's 2.5 cm (half its 5 cm cell), about 130 MB of temporaries (32 bytes a sample), well
+#: under 1 GiB; the shipped sensors sum at most 21 600 m (720 beams x 30 m).
+MAX_SCAN_LENGTH = 1e5
 #: Constructor arguments a scenario file may not set (the loop supplies them).
 RESERVED = ("seed", "shape_filter")
 
@@ -106,6 +115,11 @@ class _RaySensor:
         self.n_rays = _count(ray_name, n_rays)
         self.fov = _check("fov", fov)
         self.max_range = _check("max_range", max_range)
+        if self.max_range > MAX_RANGE or self.n_rays * self.max_range > MAX_SCAN_LENGTH:
+            raise ConfigError("max_range", f"must be at most {MAX_RANGE:g} m and at most "
+                              f"{MAX_SCAN_LENGTH:g} m / {ray_name} (the limit of ray length "
+                              f"per scan) = {MAX_SCAN_LENGTH / self.n_rays:g} m for "
+                              f"{self.n_rays} {ray_name}, got {max_range!r}")
         self.dropout = _check("dropout", dropout, strict=False)
         if self.dropout > 1:
             raise ConfigError("dropout", f"must be in [0, 1], got {dropout!r}")

@@ -43,7 +43,7 @@ from mobo.sim.plants.base import (
     robot_filter,
 )
 from mobo.sim.plants.gait import SHIPPED, GaitModel
-from mobo.types import RobotSpec
+from mobo.types import RobotSpec, integer
 
 _GET = (pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.ANGLE
         | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
@@ -73,11 +73,17 @@ _group_counter = [0x5A4E0000]
 DEAD_TIME = 0.7
 
 
+#: Most links of a snake. Each link is a pymunk body, a segment shape, a pivot and a motor:
+#: about 10 kB (1000 links: 9 MB resident, 3.8 MB of Python heap, measured), so memory stays
+#: far below 1 GiB; the bound is time: a 5 ms physics substep takes about 1.8 ms at 1000
+#: links (100 times the shipped 10-link snake), so a longer snake would take hours an episode.
+MAX_LINKS = 1000
+
+
 def _check_choices(*, n_links: int, friction: str, frame: str, velocity: str,
                    tight_turn: str) -> None:
-    """Raise :class:`ConfigError` for a link count below 3 or an unknown option."""
-    if int(n_links) < 3:
-        raise ConfigError("n_links", f"must be >= 3, got {n_links!r}")
+    """Raise :class:`ConfigError` for a link count outside 3..MAX_LINKS or an unknown option."""
+    integer("n_links", n_links, 3, MAX_LINKS)
     for name, value, allowed in (("friction", friction, ("viscous", "coulomb")),
                                  ("frame", frame, ("com", "head")),
                                  ("velocity", velocity, ("measured", "model")),
