@@ -1,4 +1,7 @@
-"""Seeded scenario generators: random clutter and cellular-automaton caves.
+"""Seeded scenario generators: random clutter, cellular-automaton caves, thin posts; the registry.
+
+The wall-built kinds (``corridor``, ``u_pocket``, ``gaps``) live in :mod:`mobo.sim.structures`
+and are registered here with the rest.
 
 A generator is a frozen, validated dataclass registered by its TOML ``type`` in
 :data:`GENERATORS`; ``expand(rng, task)`` draws its obstacles (from
@@ -11,24 +14,25 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 
 from mobo.exceptions import ConfigError
 from mobo.registry import Registry
-from mobo.sim.obstacles import (
-    Box,
-    Circle,
-    Obstacle,
-    finite_value,
-    point_value,
-    positive_value,
-    segment_distance,
+from mobo.sim.genbase import (
+    Task,
+    bounded_integer,
+    bounded_range,
+    keepout_distance,
+    region_value,
 )
+from mobo.sim.obstacles import Box, Circle, point_value, positive_value
+from mobo.sim.structures import CorridorGenerator, GapsGenerator, UPocketGenerator
 
-__all__ = ["GENERATORS", "MAX_ATTEMPTS", "MAX_CAVE_CELLS", "CaveGenerator", "ClutterGenerator",
-           "Task"]
+__all__ = ["GENERATORS", "MAX_ATTEMPTS", "MAX_CAVE_CELLS", "MAX_POST_RADIUS", "CaveGenerator",
+           "ClutterGenerator", "CorridorGenerator", "GapsGenerator", "PostsGenerator", "Task",
+           "UPocketGenerator"]
 
 #: Most grid cells of one cave: the automaton, the flood fill and the box merge are linear in
 #: the cells (1000 x 1000 cells: about 7 s and 60 000 boxes; 2000 x 2000: 33 s).
@@ -36,44 +40,14 @@ MAX_CAVE_CELLS = 1_000_000
 #: Most rejection-sampling attempts of one clutter generator (each attempt is checked
 #: against every obstacle placed so far, so the work grows with the square).
 MAX_ATTEMPTS = 20_000
-
-
-class Task(Protocol):
-    """What a generator reads of the scenario it fills (a :class:`~mobo.sim.scenario.Scenario`)."""
-
-    @property
-    def start(self) -> tuple[float, float, float]:
-        """Start pose (x [m], y [m], heading [rad])."""
-
-    @property
-    def goal(self) -> tuple[float, float]:
-        """Goal (x [m], y [m])."""
-
-    @property
-    def obstacles(self) -> tuple[Obstacle, ...]:
-        """The file's static obstacles."""
+#: Largest post radius [m]: posts are the thin obstacles (larger discs are clutter).
+MAX_POST_RADIUS = 0.25
 
 
 # --------------------------------------------------------------------------- generators
 
-
-def _keepout_distance(pts: np.ndarray, start: tuple[float, float, float],
-                      goal: tuple[float, float], behind: float) -> np.ndarray:
-    """Distance [m] from points to the start (and the ``behind`` metres behind it) or the goal."""
-    s = np.array(start[:2])
-    tail = s - behind * np.array([math.cos(start[2]), math.sin(start[2])])
-    d_start = segment_distance(pts, s, tail)
-    d_goal = np.hypot(pts[:, 0] - goal[0], pts[:, 1] - goal[1])
-    return np.minimum(d_start, d_goal)
-
-
-def _region(name: str, value: Any) -> tuple[float, float, float, float]:
-    if not isinstance(value, list | tuple) or len(value) != 4:
-        raise ConfigError(name, f"must be [xmin, ymin, xmax, ymax], got {value!r}")
-    r = tuple(finite_value(f"{name}[{i}]", v) for i, v in enumerate(value))
-    if not (r[2] > r[0] and r[3] > r[1]):
-        raise ConfigError(name, "needs xmax > xmin and ymax > ymin")
-    return (r[0], r[1], r[2], r[3])
+_keepout_distance = keepout_distance
+_region = region_value
 
 
 @dataclass(frozen=True)
@@ -315,8 +289,76 @@ class CaveGenerator:
                 j = k
         return out
 
+@dataclass(frozen=True)
+class PostsGenerator:
+    """Seeded thin posts: a Poisson-disc set of small circles (dart throwing in a region).
+
+    Each attempt draws a radius and a centre; a post is kept when its surface stays at least
+    ``min_gap`` from every post kept so far and from the file's static obstacles, and
+    ``keep_out`` from the start (and the ``keep_out_behind`` metres behind it) and the goal.
+    With enough attempts the set is maximal (no further post fits). The default radii,
+    2-8 cm, are thinner than the spacing of the suite's 15-ray 120 deg fan at its 0.8 m range
+    (0.12 m): posts that fall between rays. Free space stays connected for any robot
+    narrower than ``min_gap`` (disjoint discs in the plane).
+
+    Args:
+        region: (xmin, ymin, xmax, ymax) [m]; post centres are drawn inside it.
+        radius: (min, max) post radius [m], 0 < min <= max <= :data:`MAX_POST_RADIUS`.
+        min_gap: smallest surface gap [m] between posts (and to static obstacles).
+        keep_out: clear distance [m] around the start and the goal.
+        keep_out_behind: length [m] behind the start pose also kept clear.
+        max_attempts: darts thrown (1-:data:`MAX_ATTEMPTS`).
+
+    """
+
+    region: tuple[float, float, float, float]
+    radius: tuple[float, float] = (0.02, 0.08)
+    min_gap: float = 0.45
+    keep_out: float = 0.5
+    keep_out_behind: float = 1.0
+    max_attempts: int = 2000
+    kind: ClassVar[str] = "posts"
+    #: TOML key -> reader kind (:func:`mobo.sim.scenario.read_generator_keys`).
+    toml_keys: ClassVar[dict[str, str]] = {
+        "region": "region", "radius": "pair", "min_gap": "number", "keep_out": "number",
+        "keep_out_behind": "number", "max_attempts": "integer"}
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "region", region_value("region", self.region))
+        object.__setattr__(self, "radius",
+                           bounded_range("radius", self.radius, 0.0, MAX_POST_RADIUS))
+        for name in ("min_gap", "keep_out", "keep_out_behind"):
+            value = positive_value(name, getattr(self, name), allow_zero=True)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "max_attempts",
+                           bounded_integer("max_attempts", self.max_attempts, 1, MAX_ATTEMPTS))
+
+    def expand(self, rng: np.random.Generator, scenario: Task) -> list[Any]:
+        """Throw the darts with ``rng`` (three numbers per attempt, kept or not)."""
+        x0, y0, x1, y1 = self.region
+        n = self.max_attempts
+        r = rng.uniform(self.radius[0], self.radius[1], n)
+        cx, cy = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)
+        centres = np.column_stack((cx, cy))
+        free = keepout_distance(centres, scenario.start, scenario.goal, self.keep_out_behind) \
+            >= self.keep_out + r
+        for o in scenario.obstacles:
+            free &= o.distance(centres) >= r + self.min_gap
+        kept: list[int] = []
+        for i in np.flatnonzero(free):
+            if kept:
+                k = np.asarray(kept)
+                if np.any(np.hypot(cx[k] - cx[i], cy[k] - cy[i]) < r[k] + r[i] + self.min_gap):
+                    continue
+            kept.append(int(i))
+        return [Circle(float(cx[i]), float(cy[i]), float(r[i])) for i in kept]
+
 
 #: Registry of scenario generators by TOML ``type``.
 GENERATORS: Registry = Registry("generator")
 GENERATORS.add("clutter", ClutterGenerator)
 GENERATORS.add("cave", CaveGenerator)
+GENERATORS.add("posts", PostsGenerator)
+GENERATORS.add("corridor", CorridorGenerator)
+GENERATORS.add("u_pocket", UPocketGenerator)
+GENERATORS.add("gaps", GapsGenerator)

@@ -16,6 +16,7 @@ angle key ends in ``_deg``; the loader converts them to radians.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import os
@@ -507,9 +508,41 @@ def _read_motion(r: _Reader) -> Motion:
     return m
 
 
+def read_generator_keys(r: _Reader, cls: Any) -> dict[str, Any]:
+    """The keys of a generator table read by the class's ``toml_keys`` (key -> reader kind).
+
+    Kinds: ``region`` (4 numbers), ``pair`` (2 numbers), ``integer_pair`` (2 integers),
+    ``number``, ``integer``, ``boolean``. A key is required when its field has no default.
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kw: dict[str, Any] = {}
+    for key, what in cls.toml_keys.items():
+        f = fields[key]
+        if key not in r.data and (f.default is not dataclasses.MISSING
+                                  or f.default_factory is not dataclasses.MISSING):
+            continue
+        if what in ("region", "pair"):
+            kw[key] = r.numbers(key, 4 if what == "region" else 2)
+        elif what == "integer_pair":
+            v = r._get(key, _REQUIRED, "a list of 2 integers")
+            if not isinstance(v, list | tuple) or len(v) != 2 \
+                    or any(isinstance(c, bool) or not isinstance(c, int) for c in v):
+                raise r._error(key, f"expected a list of 2 integers, got {_show(v)}")
+            kw[key] = tuple(v)
+        elif what == "integer":
+            kw[key] = r.integer(key)
+        elif what == "boolean":
+            kw[key] = r.boolean(key)
+        else:
+            kw[key] = r.number(key)
+    return kw
+
+
 def _read_generator(r: _Reader) -> Any:
     kind = r.string("type", choices=GENERATORS.names())
-    if kind == "clutter":
+    if hasattr(GENERATORS.get(kind), "toml_keys"):
+        kw = read_generator_keys(r, GENERATORS.get(kind))
+    elif kind == "clutter":
         kw: dict[str, Any] = {"region": r.numbers("region", 4), "density": r.number("density")}
         if "radius" in r.data:
             kw["radius"] = r.numbers("radius", 2)
