@@ -14,7 +14,7 @@ from mobo.control.behaviours import default_behaviours
 from mobo.control.methods import METHODS, ScheduledIWGP
 from mobo.control.methods.iwgp import polytope_vertices
 from mobo.control.methods.scheduled import project_weights, weight_ranges
-from mobo.control.situation import Situation
+from mobo.control.situation import Candidates, Situation
 from mobo.exceptions import ConfigError
 from mobo.lab.jumps import weight_jumps
 from mobo.types import Status
@@ -179,3 +179,13 @@ def test_weight_jumps_counts_jumps_vertices_and_gaps():
     assert (j.pairs, j.jumps, j.vertex_changes) == (3, 1, 1)
     assert j.mean_change == pytest.approx((0.0 + 0.5 + 0.05) / 3)
     assert (j + j).jump_rate == pytest.approx(1 / 3)
+
+
+def test_satisficing_needs_every_aspiration_even_at_zero_weight():
+    """A command missing a zero-weight behaviour's level loses to one that meets every level."""
+    m = ScheduledIWGP(default_behaviours())
+    s = situation([[0.08, 0.0]])  # a point touching the disc: weights (0, 0, 1)
+    assert m.cycle_weights(s) == pytest.approx([0.0, 0.0, 1.0])
+    scores = np.array([[0.6, 0.8, 0.6], [0.0, 0.8, 0.6]])  # the second misses forward's 0.5
+    cands = Candidates(np.array([0.3, 0.1]), np.array([0.0, 0.0]), s)  # the second is nearer
+    assert m.select(scores, np.array([True, True]), cands) == 0

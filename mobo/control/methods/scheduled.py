@@ -213,7 +213,13 @@ class ScheduledIWGP(Method):
         return out
 
     def select(self, scores: np.ndarray, ok: np.ndarray, cands: Candidates) -> int:
-        """Min weighted deviation; with satisficing, among loss-0 commands the nearest previous."""
+        """Min weighted deviation; with satisficing, the nearest previous satisfactory one.
+
+        Satisfactory: every aspiration met (each d_i <= 1e-6), as in ``iwgp``, whatever the
+        weights (a zero weight does not make its behaviour's miss satisfactory). Where an
+        admissible command is satisfactory, the nearest of them to the previous command;
+        otherwise the least weighted deviation (ties: the nearest previous).
+        """
         self.cycle_weights(cands.situation)
         idx = np.flatnonzero(ok)
         if idx.size == 0:
@@ -221,7 +227,9 @@ class ScheduledIWGP(Method):
         sub = scores if idx.size == ok.size else scores[idx]
         loss = self.loss(sub)
         if self.satisfice:
-            loss[loss <= SATISFIED_TOL] = 0.0
+            met = self.deviations(sub).max(axis=1, initial=0.0) <= SATISFIED_TOL
+            if met.any():
+                loss = np.where(met, 0.0, np.inf)
         tb = self.tiebreak
         return int(idx[lexmin(np.round(loss, 12), lambda: tb(scores, cands)[idx])])
 
