@@ -49,15 +49,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Table 1 columns: the paper's quantities (docs/metrics.md) or the "
                              "first tables' (minimum clearance, maximum deviation, decision "
                              "time as t) (default: %(default)s)")
-    parser.add_argument("--split", choices=("test", "train"), default=None,
+    parser.add_argument("--split", choices=("test", "train", "safety"), default=None,
                         help="run a split instead of scenarios: 'test' = the held-out "
                              "generator templates at the fixed test seeds, 'train' = training "
                              "worlds (train-tagged scenarios and the templates at training "
-                             "seeds drawn with --seed0, the worlds mobo tune draws from) "
-                             "(docs/tuning.md)")
+                             "seeds drawn with --seed0, the worlds mobo tune draws from), "
+                             "'safety' = the safety evaluation set (5 generated templates x "
+                             "40 reserved seeds from 200000) (docs/tuning.md)")
     parser.add_argument("--worlds-per-template", type=int, default=None, metavar="N",
                         help="with --split test: the first N worlds of each template "
-                             "(default: all 60); with --split train: N worlds in all "
+                             "(default: all 60; --split safety: all 40); with --split train: "
+                             "N worlds in all "
                              f"(default: {TRAIN_WORLDS})")
     parser.add_argument("--versus", default=None, metavar="METHOD",
                         help="also print each method's success and contact-free rate paired "
@@ -80,6 +82,11 @@ def _jobs(args: argparse.Namespace, scenarios: list[str], methods: list[str]) ->
 
         n = args.worlds_per_template or TEST_WORLDS_PER_TEMPLATE
         jobs = split_jobs(held_out_worlds(n), methods, plant, args.solver, args.time_limit)
+    elif args.split == "safety":
+        from mobo.lab.splits import SAFETY_WORLDS_PER_TEMPLATE, safety_worlds, split_jobs
+
+        n = args.worlds_per_template or SAFETY_WORLDS_PER_TEMPLATE
+        jobs = split_jobs(safety_worlds(n), methods, plant, args.solver, args.time_limit)
     elif args.split == "train":
         from mobo.lab.splits import split_jobs, training_worlds
 
@@ -138,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         raise Interrupted(e.records, e.total, f"{len(e.records)} of {e.total} episodes "
                           f"finished; wrote their records to {args.json}") from None
     wall = time.perf_counter() - t0
-    split_name = "held-out test" if args.split == "test" else "training"
+    split_name = {"test": "held-out test", "safety": "safety"}.get(args.split, "training")
     what = (f"the {split_name} split ({len(jobs) // len(methods)} worlds)" if args.split
             else f"{len(scenarios)} scenarios")
     print(f"# Table 1: {what} x {len(methods)} methods"

@@ -11,6 +11,11 @@ noise). The two splits (docs/tuning.md):
   ``TEST_SEED0, TEST_SEED0 + 1, ...`` (:data:`TEST_WORLDS_PER_TEMPLATE` per template), never
   used by ``mobo tune`` (:func:`check_training` refuses them).
 
+Besides the two splits, the **safety evaluation set** (:func:`safety_worlds`, issue 12): the
+generator templates :data:`SAFETY_TEMPLATES` (rubble, thin posts, bent corridors, U pockets,
+walls with gaps) at the reserved world seeds :data:`SAFETY_SEEDS`; it is only ever reported,
+and :func:`check_training` refuses its templates and seeds.
+
 Seeds below ``TRAIN_SEEDS.start`` are left to the scenario files' own layouts (the suite's
 clutter is world seed 7, the cave example 2), so the suite is outside both splits.
 """
@@ -37,6 +42,15 @@ TEST_SEED0 = 100_000
 TEST_WORLDS_PER_TEMPLATE = 60
 #: Tag of the training scenarios.
 TRAIN_TAG = "train"
+#: The safety evaluation templates (scenarios/safety_*.toml, tag ``safety``), one per
+#: generator kind: rubble (the ``cave`` kind, 0.3 m cells), ``posts``, ``corridor``,
+#: ``u_pocket``, ``gaps``. Fixed here, like :data:`TEMPLATES`.
+SAFETY_TEMPLATES = ("safety_rubble", "safety_posts", "safety_corridor", "safety_u_pocket",
+                    "safety_gaps")
+#: World and episode seeds reserved for the safety set (inside the test range, never tuned on).
+SAFETY_SEEDS = range(200_000, 210_000)
+#: Safety worlds per template (5 templates x 40 = 200 worlds).
+SAFETY_WORLDS_PER_TEMPLATE = 40
 
 
 @dataclass(frozen=True)
@@ -68,6 +82,28 @@ def held_out_worlds(per_template: int = TEST_WORLDS_PER_TEMPLATE) -> list[World]
     """
     return [World(t, TEST_SEED0 + i, TEST_SEED0 + i)
             for t in TEMPLATES for i in range(int(per_template))]
+
+
+def safety_worlds(per_template: int = SAFETY_WORLDS_PER_TEMPLATE) -> list[World]:
+    """The safety evaluation set: every safety template with seeds ``SAFETY_SEEDS.start + i``.
+
+    The world seed and the episode seed are the same number, i < ``per_template`` (default:
+    the documented 200 worlds; a smaller number gives each template's first worlds).
+
+    Raises:
+        ConfigError: ``per_template`` outside 1..len(SAFETY_SEEDS).
+
+    """
+    n = int(per_template)
+    if not 1 <= n <= len(SAFETY_SEEDS):
+        raise ConfigError("worlds_per_template", f"must be in [1, {len(SAFETY_SEEDS)}], got {n}")
+    return [World(t, SAFETY_SEEDS.start + i, SAFETY_SEEDS.start + i)
+            for t in SAFETY_TEMPLATES for i in range(n)]
+
+
+def is_safety_seed(seed: int | None) -> bool:
+    """Whether ``seed`` is one of the safety set's reserved seeds (:data:`SAFETY_SEEDS`)."""
+    return seed is not None and int(seed) in SAFETY_SEEDS
 
 
 def training_scenarios() -> list[str]:
@@ -143,13 +179,21 @@ def is_test_seed(seed: int | None) -> bool:
 
 
 def check_training(worlds: Iterable[World]) -> None:
-    """Refuse worlds tuning must not see: test seeds, or test templates outside training seeds.
+    """Refuse worlds tuning must not see: test or safety seeds and templates, other seeds.
 
     Raises:
-        ConfigError: ``world_seeds`` names the first offending world.
+        ConfigError: ``world_seeds`` names the first offending world (``scenarios`` for a
+            safety template).
 
     """
     for w in worlds:
+        if is_safety_seed(w.world_seed) or is_safety_seed(w.seed):
+            raise ConfigError("world_seeds", f"{w.label()} uses a safety evaluation seed "
+                                             f"({SAFETY_SEEDS.start}-{SAFETY_SEEDS.stop - 1}); "
+                                             "tuning never sees the safety set")
+        if w.scenario in SAFETY_TEMPLATES:
+            raise ConfigError("scenarios", f"{w.label()}: {w.scenario} is a safety evaluation "
+                                           "template; tuning never sees the safety set")
         if is_test_seed(w.world_seed) or is_test_seed(w.seed):
             raise ConfigError("world_seeds", f"{w.label()} uses a held-out test seed "
                                              f"(>= {TEST_SEED0}); tuning never sees the "
