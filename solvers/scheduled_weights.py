@@ -4,7 +4,8 @@ Issue 14, item 4 (docs/formulation.md, "A second reading: scheduled weights"). R
 method on ``--worlds`` training worlds of the generator templates (``clutter``, ``cave``;
 world and episode seeds drawn from the training range 1000-9999 with ``--draw-seed``; the
 test seeds are refused) in this process, one episode at a time, and prints per method the
-success, contact, stuck and timeout counts and the weight-jump statistics
+success, contact, stuck and timeout counts, the share of satisficed cycles and the
+weight-jump statistics
 (:func:`mobo.lab.jumps.weight_jumps`: share of cycles whose weights jump by more than 0.1 in
 L-infinity, share whose nearest vertex of W changes, mean L-infinity change per cycle).
 
@@ -40,7 +41,9 @@ def run(world: Any, method: str, args: argparse.Namespace) -> tuple[dict[str, An
     lo = np.array([b.interval[0] for b in behaviours])
     hi = np.array([b.interval[1] for b in behaviours])
     jumps = weight_jumps(ep.weights, [b.name for b in behaviours], polytope_vertices(lo, hi))
-    return episode_record(ep), jumps
+    rec = episode_record(ep)
+    rec["satisficed_cycles"] = sum(st == "satisficed" for st in ep.status)
+    return rec, jumps
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,11 +71,15 @@ def main(argv: list[str] | None = None) -> int:
                         "vertex_changes": j.vertex_changes, "weight_change_sum": j.linf_sum})
             print(f"{method} {w.label()}: {rec['outcome']}", file=sys.stderr, flush=True)
         mine = [r for r in out if r["method"] == method]
+        satisficed = sum(r["satisficed_cycles"] for r in mine) / max(1, sum(r["steps"]
+                                                                      for r in mine))
         print(f"{method}: success {sum(r['success'] for r in mine)}/{len(mine)}, "
               f"contact {sum(r['collided'] for r in mine)}, stuck "
-              f"{sum(r['stuck'] for r in mine)}, timeout {sum(r['timeout'] for r in mine)}; "
+              f"{sum(r['stuck'] for r in mine)}, timeout "
+              f"{sum(r['outcome'] == 'timeout' for r in mine)}; "
               f"cycles {total.pairs}: jump > 0.1 {100 * total.jump_rate:.2f} %, vertex change "
-              f"{100 * total.vertex_rate:.2f} %, mean L-inf change {total.mean_change:.4f} "
+              f"{100 * total.vertex_rate:.2f} %, mean L-inf change {total.mean_change:.4f}, "
+              f"satisficed cycles {100 * satisficed:.1f} % "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)
     if args.json:
         with open(args.json, "w") as f:
