@@ -89,18 +89,21 @@ def table(records: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def run(jobs: list[Any], n_jobs: int) -> list[dict[str, Any]]:
-    """The records of ``jobs`` in job order (``n_jobs`` worker processes; 1: inline)."""
+def run(jobs: list[Any], n_jobs: int, json_out: str | None = None) -> list[dict[str, Any]]:
+    """The records of ``jobs`` in job order (``n_jobs`` worker processes; 1: inline).
+
+    With ``json_out`` the finished records are also written there (atomically) every ten
+    episodes, so a run stopped early keeps what it did.
+    """
     out: list[dict[str, Any] | None] = [None] * len(jobs)
-    if n_jobs == 1:
-        for i, job in enumerate(jobs):
-            out[i] = classified_record(job)
-            print(f"\r{i + 1}/{len(jobs)}", end="", file=sys.stderr, flush=True)
-    else:
-        with closing(imap_unordered(classified_record, jobs, n_jobs)) as stream:
-            for k, (i, rec) in enumerate(stream):
-                out[i] = rec
-                print(f"\r{k + 1}/{len(jobs)}", end="", file=sys.stderr, flush=True)
+    stream = ((i, classified_record(job)) for i, job in enumerate(jobs)) if n_jobs == 1 \
+        else imap_unordered(classified_record, jobs, n_jobs)
+    with closing(stream):
+        for k, (i, rec) in enumerate(stream):
+            out[i] = rec
+            print(f"\r{k + 1}/{len(jobs)}", end="", file=sys.stderr, flush=True)
+            if json_out and (k + 1) % 10 == 0:
+                atomic_write_json(json_out, [r for r in out if r is not None])
     print(file=sys.stderr)
     return [r for r in out if r is not None]
 
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         check_output(args.json, "--json", overwrite=args.force)
     jobs = jobs_for(args)
     t0 = time.perf_counter()
-    records = run(jobs, max(1, args.jobs))
+    records = run(jobs, max(1, args.jobs), args.json)
     print(f"# safety set: {len(jobs)} episodes, grid back end, "
           f"{time.perf_counter() - t0:.0f} s wall\n")
     print(table(records))
