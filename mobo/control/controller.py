@@ -60,6 +60,14 @@ DEFAULT_BUDGET: float | str | None = "auto"
 POLISH_LEVELS = 7
 POLISH_ROUNDS = 8
 
+#: The budget's reserve (``Controller.step`` with a budget): the solve and the polish stop this
+#: long before the budget ends, to leave time for what follows them (the exact safeguard, the
+#: safety filter, the final scores) and for waking the waiting thread on a loaded machine. It
+#: grows by each overrun and shrinks by RESERVE_DECAY each step within the budget, at most
+#: RESERVE_MAX of the budget.
+RESERVE_DECAY = 0.9
+RESERVE_MAX = 0.5
+
 
 class _Pool:
     """Exactly scored candidate commands of one cycle, for the safeguard and the polish.
@@ -253,6 +261,11 @@ class Controller:
         self._round_time = 0.0002
         self.reset()
 
+    #: the budget's current reserve [s] (:func:`_next_reserve`)
+    _reserve = 0.0
+    #: the last cycle's braking command: (situation, window, (v, omega, safe))
+    _brake_memo: tuple[Situation, Window, tuple[float, float, bool]] | None = None
+
     @property
     def behaviours(self) -> list[Behaviour]:
         """The behaviours (every one; under faults a step fuses only the survivors)."""
@@ -369,8 +382,21 @@ class Controller:
         where the robot can), then the turn rate closest to :meth:`_freest_turn`; if nothing is
         safe, the command with the most free arc beyond its stopping distance.
         """
-        v, w, _ = self._filter(s).brake(s.points, window, self._freest_turn(s, window))
+        v, w, _ = self._brake(s, window)
         return v, w
+
+    def _brake(self, s: Situation, window: Window) -> tuple[float, float, bool]:
+        """(v, omega, safe) of the cycle's filter's braking command toward the freest turn.
+
+        Computed once a cycle: the safety filter brakes again on the command
+        :meth:`_blocked` returned when it is not safe either, with the same inputs.
+        """
+        memo = self._brake_memo
+        if memo is not None and memo[0] is s and memo[1] == window:
+            return memo[2]
+        out = self._filter(s).brake(s.points, window, self._freest_turn(s, window))
+        self._brake_memo = (s, window, out)
+        return out
 
     def _guard(self, s: Situation, v: float, w: float, status: Status, diag: dict[str, Any],
                free: float | None = None) -> tuple[Candidates, Status]:
@@ -394,7 +420,7 @@ class Controller:
         if bool(safety.admissible(c)[0]):
             diag["safety"] = "passed"
             return c, status
-        bv, bw, ok = safety.brake(s.points, window, self._freest_turn(s, window))
+        bv, bw, ok = self._brake(s, window)
         diag.update(safety="braked", rejected=(vc, wc), brake_safe=ok)
         keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED)
         return Candidates([bv], [bw], s), (status if keep else Status.BLOCKED)
@@ -449,7 +475,7 @@ class Controller:
             v, w = self._blocked(s, window)
             return self._finish(engine, s, v, w, Status.BLOCKED, t0, diag)
         pool = _Pool(engine.method, s, cands, scores, ok, i0)
-        deadline = None if self.budget is None else t0 + self.budget
+        deadline = None if self.budget is None else t0 + self.budget - self._reserve
         if self._planner is not None:
             planned = self._planner.plan(s, window, pool.warm, deadline, diag, engine.method)
             if planned is not None:
@@ -644,6 +670,7 @@ class Controller:
         elapsed = time.perf_counter() - t0
         if self.budget is not None:
             diag["over_budget"] = elapsed > self.budget
+            self._reserve = _next_reserve(self._reserve, elapsed, self.budget)
         return Command(vc, wc, {n: wmap.get(n, 0.0) for n in names},
                        dict(zip(names, map(float, sc_all), strict=True)), status,
                        elapsed, diag)
@@ -750,6 +777,18 @@ def _resolve_budget(budget: float | str | None, period: float) -> float | None:
     if isinstance(budget, str):
         raise ConfigError("budget", f"must be a number [s], 'auto' or None, got {budget!r}")
     return positive("budget", budget)
+
+
+def _next_reserve(reserve: float, elapsed: float, budget: float) -> float:
+    """The budget's reserve [s] after a step of ``elapsed`` [s] (see :data:`RESERVE_DECAY`).
+
+    An overrun adds itself to the reserve (at most :data:`RESERVE_MAX` of ``budget``); a step
+    within the budget shrinks it by :data:`RESERVE_DECAY`. Only steps with a budget use it,
+    so reproducible runs (``budget=None``) never see it.
+    """
+    if elapsed > budget:
+        return min(reserve + (elapsed - budget), RESERVE_MAX * budget)
+    return reserve * RESERVE_DECAY
 
 
 def _kept_previous(method: Method, s: Situation, pv: float,
