@@ -20,7 +20,6 @@ docs/integration.md walks through it.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from mobo import Clearance, Controller, Forward, Heading, Observation, RobotSpec
+from mobo import Controller, Observation, RobotSpec
 from mobo.types import point_to_frame
 
 #: The example world (a 0.2 m disc at 1 m/s with a 360 deg, 5 m lidar, five obstacles).
@@ -37,23 +36,16 @@ WORLD = Path(__file__).with_name("irsim_world.yaml")
 
 
 
-def settings() -> dict[str, Any]:
-    """Controller keywords for a 1 m/s robot with a 5 m lidar (docs/integration.md).
+def sensor_options(env: Any) -> dict[str, Any]:
+    """What the Controller is told about the lidar: its largest range [m] and field of view [rad].
 
-    Issue 17 item 1 will derive these from the RobotSpec; until then the library defaults
-    (0.8 m sensing range, no safety margin, a 1 s / 45 deg heading) are those of the paper's
-    0.2 m/s cylinder. The behaviours are the ``barn-jackal`` preset's (a satisfied heading
-    within 20 deg) with the cylinder preset's 0.25 s heading horizon: with the safety filter
-    (issue 12) the 0.5 s horizon left IWGP orbiting the goal on a 0.8 m circle (v 0.8 m/s,
-    omega 1 rad/s) -- no method has an arrival behaviour yet (issue 14 item 5, issue 17
-    item 2); ``budget=None``: reproducible runs.
+    Everything else (sensing range, safety margin, heading shape, inside-body projection) the
+    Controller derives from the robot (:mod:`mobo.control.defaults`, docs/integration.md).
     """
-    return {
-        "behaviours": [Forward(aspiration=0.8),
-                       Heading(horizon=0.25, beta=math.radians(60.0), aspiration=0.9),
-                       Clearance()],
-        "sensing_range": 2.0, "safety_margin": 0.05, "budget": None,
-    }
+    robot_sensor = env.robot.sensors[0]
+    return {"sensor_range": float(robot_sensor.range_max),
+            "fov": float(robot_sensor.angle_range)}
+
 
 #: Acceleration limits [m/s^2, rad/s^2] assumed when the world leaves IR-SIM's default (inf).
 DEFAULT_ACCEL = (2.0, 4.0)
@@ -128,13 +120,13 @@ def run(world: str | os.PathLike[str] = WORLD, method: str = "iwgp", solver: str
         method: mobo's decision method.
         solver: mobo's back end (``"grid"``: the fast, reproducible one).
         max_steps: most control periods before ``"timeout"``.
-        options: Controller keywords (default :func:`settings`).
+        options: more Controller keywords (default: none beyond :func:`sensor_options`).
 
     """
     env = make_env(world)
     robot = env.robot
     spec = robot_spec(robot, float(env.step_time))
-    ctrl = Controller(spec, method, solver, **(settings() if options is None else options))
+    ctrl = Controller(spec, method, solver, **sensor_options(env), **(options or {}))
     times: list[float] = []
     nearest, outcome, k = np.inf, "timeout", 0
     for k in range(1, max_steps + 1):  # noqa: B007 (k is the number of periods run)

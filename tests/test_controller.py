@@ -18,6 +18,7 @@ from mobo import (
 )
 from mobo.control.backends import BACKENDS, Backend, BackendResult
 from mobo.control.behaviours import Clearance, Forward, Heading, Smoothness
+from mobo.control.inside import project_inside
 from mobo.control.window import Window
 from tests.conftest import METHOD_NAMES, ROBOT
 
@@ -162,7 +163,9 @@ def test_command_always_finite_and_inside_limits(pts, gx, gy, v, w, method, nan)
     for s in cmd.scores.values():
         assert 0.0 <= s <= 1.0
     if cmd.status not in ("blocked", "arrived"):  # both brake at the limit already
-        d = float(arc_distance(cmd.v, cmd.omega, p[np.isfinite(p).all(axis=1)], ROBOT.radius, 0.8))
+        # the points the controller sees: readings inside the body projected out of it
+        seen = project_inside(p[np.isfinite(p).all(axis=1)], c.inside_distance)
+        d = float(arc_distance(cmd.v, cmd.omega, seen, ROBOT.radius, c.sensing_range))
         assert cmd.v <= math.sqrt(2 * ROBOT.a_brake * d) + 1e-9
 
 

@@ -7,7 +7,7 @@ import dataclasses
 import time
 from typing import Any
 
-from mobo.cli.options import add_guide_argument
+from mobo.cli.options import add_guide_argument, add_solver_argument
 from mobo.cli.presets import add_preset_argument, check_preset
 from mobo.control.catalogue import parse_methods
 from mobo.exceptions import ConfigError, Interrupted
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", type=int, default=1,
                         help="number of seeds per scenario and method, 0..N-1 (default: 1)")
     parser.add_argument("--seed0", type=int, default=0, help="first seed (default: 0)")
-    parser.add_argument("--solver", default="ipopt", help="back end (default: %(default)s)")
+    add_solver_argument(parser)
     parser.add_argument("--time-limit", type=float, default=None,
                         help="override every scenario's time limit [s]")
     parser.add_argument("--jobs", type=int, default=None,

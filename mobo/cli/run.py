@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from mobo.cli.options import add_guide_argument
+from mobo.cli.options import add_guide_argument, add_solver_argument
 from mobo.cli.presets import add_preset_argument, check_preset
 from mobo.sim.episode import Episode
 from mobo.sim.loop import GUIDE_MODES
@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="cylinder or snake (default: the scenario's plant)")
     parser.add_argument("--seed", type=int, default=None,
                         help="episode seed (default: the scenario's seed)")
-    parser.add_argument("--solver", default="ipopt", help="back end (default: %(default)s)")
+    add_solver_argument(parser)
     parser.add_argument("--time-limit", type=float, default=None,
                         help="override the scenario's time limit [s]")
     parser.add_argument("--plot", metavar="PNG", default=None,

@@ -16,15 +16,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobo.control import defaults
 from mobo.control.arrival import arrival_speed
 from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import Backend, BackendResult, Problem, exact_select, score
-from mobo.control.behaviours import default_behaviours
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
+from mobo.control.inside import project_inside
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
 from mobo.control.pointset import Reduction, reduce_points
@@ -49,8 +50,14 @@ __all__ = ["Command", "Controller", "FaultModel", "Observation", "RobotSpec", "S
            "Status", "predict_frame"]
 
 
-#: Default safety margin added to the robot radius in the clearance geometry [m].
+#: The paper's safety margin [m] (the bare radius): the classical peers' default. The
+#: Controller derives its own from the robot (:func:`mobo.control.defaults.safety_margin`).
 DEFAULT_SAFETY_MARGIN = 0.0
+
+#: Credit [m] of an unseen heading in the ``blocked`` recovery (:meth:`Controller._freest_turn`)
+#: as a fraction of the radius: more than a heading seen blocked (turning there lets the sensor
+#: look), less than any heading seen open; unseen is not free.
+UNSEEN_CREDIT = 0.5
 
 #: Default wall-time budget of ``Controller.step``: ``"auto"`` (half the control period),
 #: a number [s], or ``None`` (no deadline; the test suite sets this for reproducibility).
@@ -145,10 +152,24 @@ class Controller:
         robot: the robot's limits.
         method: decision method name: ``"weighted"``, ``"hierarchical"``, ``"goal"``,
             ``"iwgp"`` (or any name registered in :data:`mobo.control.methods.METHODS`).
-        solver: back end name: ``"ipopt"`` (default), ``"grid"``, or any registered in
-            :data:`mobo.control.backends.BACKENDS`.
-        behaviours: behaviour instances (default: the paper's forward, heading, clearance).
-        sensing_range: clearance range L [m] (default 0.8, the paper's infrared range).
+        solver: back end name: ``"grid"`` (default, :data:`mobo.control.defaults.DEFAULT_SOLVER`),
+            ``"ipopt"``, or any registered in :data:`mobo.control.backends.BACKENDS`.
+        behaviours: behaviour instances (default: the paper's forward, heading, clearance
+            with the heading shaped for ``robot``, :func:`mobo.control.defaults.behaviours`).
+        sensing_range: clearance range L [m] (default: derived from the robot's speed,
+            braking and radius, capped by ``sensor_range``:
+            :func:`mobo.control.defaults.sensing_range`; the paper used 0.8).
+        sensor_range: the sensor's largest range [m] (``None``: unknown); caps the derived
+            ``sensing_range``.
+        fov: the sensor's field of view [rad], centred on the robot's x axis (``None``: it
+            sees all around). The ``blocked`` recovery does not count a heading it cannot
+            see as free (:meth:`_freest_turn`).
+        inside_margin: readings nearer than ``robot.radius`` + this [m] move out to that
+            distance (:func:`mobo.control.inside.project_inside`: noise inside the body would
+            zero every candidate's clearance); ``"derived"`` (default) is
+            :data:`mobo.control.defaults.INSIDE_MARGIN` (0: to the body's edge, where the
+            safety filter lets the robot only recede), ``None`` turns it off (the closed
+            loop, which projects in its own stage).
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
         warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default
             (7, 15)); the NLP searches one cell of it around the best candidate (a trust
@@ -161,8 +182,9 @@ class Controller:
             the paper's controller, which has no such rule).
         polish: refine the NLP command by an exact compass search (default True).
         safety_margin: added to ``robot.radius`` in the clearance and admissibility
-            geometry [m] (default :data:`DEFAULT_SAFETY_MARGIN`); the paper uses the bare
-            radius, which lets arcs graze obstacles within sensor noise.
+            geometry [m] (default: derived from the speed ramp over one period and range
+            noise, :func:`mobo.control.defaults.safety_margin`); the paper uses the bare
+            radius (0), which lets arcs graze obstacles within sensor noise.
         window_center: ``"measured"`` (default: the dynamic window is centred on the
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
@@ -187,7 +209,8 @@ class Controller:
             dynamics and applies the first (receding horizon; :mod:`mobo.control.horizon`);
             every behaviour must then score plans (``Behaviour.evaluate_plan``).
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
-            ``hierarchical``, ``satisfice`` for ``iwgp``).
+            ``hierarchical``, ``satisfice`` for ``iwgp``); default: those that go with the
+            default behaviours (:func:`mobo.control.defaults.method_options`).
         solver_options: options passed through to the back end (e.g. IPOPT options).
 
     Raises:
@@ -202,10 +225,13 @@ class Controller:
         self,
         robot: RobotSpec,
         method: str = "iwgp",
-        solver: str = "ipopt",
+        solver: str = defaults.DEFAULT_SOLVER,
         *,
         behaviours: list[Behaviour] | None = None,
-        sensing_range: float = 0.8,
+        sensing_range: float | None = None,
+        sensor_range: float | None = None,
+        fov: float | None = None,
+        inside_margin: float | str | None = "derived",
         max_points: int = 64,
         warm_grid: tuple[int, int] = (7, 15),
         grid_shape: tuple[int, int] = (21, 31),
@@ -213,7 +239,7 @@ class Controller:
         arrival: bool = True,
         polish: bool = True,
         window_center: str = "measured",
-        safety_margin: float = DEFAULT_SAFETY_MARGIN,
+        safety_margin: float | None = None,
         budget: float | str | None = "default",
         faults: FaultModel | None = None,
         horizon: int = 1,
@@ -223,12 +249,18 @@ class Controller:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
-        self.safety_margin = positive("safety_margin", safety_margin, allow_zero=True)
+        self.safety_margin = (defaults.safety_margin(robot) if safety_margin is None else
+                              positive("safety_margin", safety_margin, allow_zero=True))
+        #: readings nearer than this [m] move out to it (None: no projection)
+        self.inside_distance = _inside_distance(robot.radius, inside_margin)
+        self.fov = _check_fov(fov)
         # the disc the clearance geometry uses: the robot inflated by the safety margin
         self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
         #: the admissibility rule every returned command passes (mobo.control.safety)
         self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
-        self.sensing_range = positive("sensing_range", sensing_range)
+        self.sensing_range = (defaults.sensing_range(robot, sensor_range)
+                              if sensing_range is None else
+                              positive("sensing_range", sensing_range))
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
         if not isinstance(arrival, bool):
             raise ConfigError("arrival", f"must be True or False, got {arrival!r}")
@@ -237,12 +269,13 @@ class Controller:
         self.window_center = _check_window_center(window_center)
         self._max_points, self.warm_grid, self._grid_shape = _check_sizes(max_points, warm_grid,
                                                                           grid_shape)
-        self.all_behaviours = _check_behaviours(behaviours)
+        self.all_behaviours = _check_behaviours(behaviours, robot)
         self.method_name, self.solver_name = method, solver
         self._settings = EngineSettings(
             self.geometry_spec, self.sensing_range, self._max_points, self._grid_shape,
             METHODS.get(_check_name("method", method)),
-            _check_options("method_options", method_options),
+            (defaults.method_options(method) if method_options is None else
+             _check_options("method_options", method_options)),
             BACKENDS.get(_check_name("solver", solver)),
             _check_options("solver_options", solver_options))
         # the engine of every behaviour; under faults one more per set of survivors
@@ -324,6 +357,8 @@ class Controller:
         if not isinstance(obs, Observation):
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
         pts, dropped = as_points(obs.points)
+        if self.inside_distance is not None:
+            pts = project_inside(pts, self.inside_distance)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
         if self.robot.dead_time > 0:
@@ -361,19 +396,40 @@ class Controller:
 
         The freest direction is the heading (of 36 around the robot) along which
         the disc could travel furthest in a straight line; ties go to the smallest
-        turn. The turn rate is the window's extreme toward it.
+        turn. The turn rate is the window's extreme toward it. With a field of view
+        (``fov``), a heading outside it counts as free for at most
+        :data:`UNSEEN_CREDIT` radii: unseen is not free. With the inside projection on and
+        every heading blocked by a point inside the margin, the headings are ranked with
+        the safety filter's recovery disc (the current clearance) instead.
         """
         headings = np.linspace(-np.pi, np.pi, 37)[:-1]
-        c, sn = np.cos(headings), np.sin(headings)
-        px, py = s.points[:, 0], s.points[:, 1]
-        free = np.array([
-            arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
-                         self.geometry_spec.radius, self.sensing_range)
-            for ci, si in zip(c, sn, strict=True)
-        ])
+        free = self._straight_free(s, headings, self.geometry_spec.radius)
+        if not free.any() and self.inside_distance is not None:
+            # a point inside the margin (the projection puts readings inside the body at its
+            # edge, inside the margin): every straight line of the inflated disc starts
+            # blocked and the turn would be 0 for good; rank by the disc of the current
+            # clearance (the filter's recovery disc). Off with the projection off, as in the
+            # closed loop's presets (their episodes are kept bit for bit).
+            inside = self.safety.intruders(s.points)
+            if inside.shape[0]:
+                free = self._straight_free(s, headings, self.safety.recovery_radius(inside))
+        if self.fov is not None:
+            unseen = np.abs(headings) > 0.5 * self.fov
+            free[unseen] = np.minimum(free[unseen], UNSEEN_CREDIT * self.robot.radius)
         best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
         w = window.w_hi if best > 0 else window.w_lo if best < 0 else 0.0
         return float(np.clip(w, window.w_lo, window.w_hi))
+
+    def _straight_free(self, s: Situation, headings: NDArray[np.float64],
+                       radius: float) -> NDArray[np.float64]:
+        """Straight-line free length [m] of a disc of ``radius`` [m] along each heading [rad]."""
+        c, sn = np.cos(headings), np.sin(headings)
+        px, py = s.points[:, 0], s.points[:, 1]
+        return np.array([
+            arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
+                         radius, self.sensing_range)
+            for ci, si in zip(c, sn, strict=True)
+        ])
 
     def _blocked(self, s: Situation, window: Window) -> tuple[float, float]:
         """The best braking command (:meth:`SafetyFilter.brake`), turning toward the freest side.
@@ -738,10 +794,10 @@ def _build_engine(settings: EngineSettings, behaviours: list[Behaviour]) -> Engi
         raise
 
 
-def _check_behaviours(behaviours: list[Behaviour] | None) -> list[Behaviour]:
-    """The behaviours (default: the paper's three), with unique names."""
+def _check_behaviours(behaviours: list[Behaviour] | None, robot: RobotSpec) -> list[Behaviour]:
+    """The behaviours (default: the paper's three shaped for ``robot``), with unique names."""
     if behaviours is None:
-        return default_behaviours()
+        return defaults.behaviours(robot)
     if isinstance(behaviours, (str, bytes)) or not hasattr(behaviours, "__iter__"):
         raise ConfigError("behaviours", f"must be a list of Behaviour, got {behaviours!r}")
     out = list(behaviours)
@@ -753,6 +809,28 @@ def _check_behaviours(behaviours: list[Behaviour] | None) -> list[Behaviour]:
     if len(set(names)) != len(names):
         raise ConfigError("behaviours", f"names must be unique, got {names}")
     return out
+
+
+def _inside_distance(radius: float, inside_margin: float | str | None) -> float | None:
+    """``radius + inside_margin`` [m] (``"derived"``: the derived margin; ``None``: off)."""
+    if inside_margin is None:
+        return None
+    if isinstance(inside_margin, str):
+        if inside_margin != "derived":
+            raise ConfigError("inside_margin", f"must be a number [m], 'derived' or None, got "
+                              f"{inside_margin!r}")
+        return radius + defaults.INSIDE_MARGIN
+    return radius + positive("inside_margin", inside_margin, allow_zero=True)
+
+
+def _check_fov(fov: float | None) -> float | None:
+    """The field of view [rad] in (0, 2 pi], or ``None`` (all around)."""
+    if fov is None:
+        return None
+    f = positive("fov", fov)
+    if f > 2.0 * math.pi + 1e-9:
+        raise ConfigError("fov", f"must be at most 2 pi rad (360 deg), got {fov!r}")
+    return None if f >= 2.0 * math.pi - 1e-9 else f
 
 
 def _check_faults(faults: FaultModel | None) -> FaultModel | None:

@@ -507,6 +507,8 @@ def barn_controller(method: str, solver: str, pre: Preset,
     from mobo.control.controller import Controller
 
     opts = {**pre.controller, **(controller_options or {})}
+    if pre.inside_margin is not None:  # the loop's stage projects: the controller's is off
+        opts.setdefault("inside_margin", None)
     opts["method_options"] = {**(pre.method_options_for(method) or {}),
                               **opts.get("method_options", {})}
     spec = jackal_spec(plant_params, brake, pre)

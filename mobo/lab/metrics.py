@@ -15,7 +15,6 @@ start-goal line, t the decision time). Every legacy record key keeps its meaning
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -23,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from mobo.control.catalogue import TABLE_ORDER
-from mobo.control.controller import Controller
+from mobo.control.defaults import PAPER_SENSING_RANGE
 from mobo.control.methods import PAPER_METHODS
 from mobo.exceptions import ConfigError
 
@@ -36,10 +35,9 @@ RESPONSE_THRESHOLD = math.radians(5.0)
 RESPONSE_SENSITIVITY = (math.radians(2.0), math.radians(10.0))
 #: Path length [m] per unit of the per-distance smoothing angle (phi per 10 cm).
 SMOOTHING_PATH_UNIT = 0.10
-#: Sensing range [m] of an episode whose controller options do not name one: the
-#: Controller's own default (the paper's infrared range).
-DEFAULT_SENSING_RANGE = float(
-    inspect.signature(Controller).parameters["sensing_range"].default)
+#: Sensing range [m] of an episode whose controller options do not name one: the paper's
+#: infrared range (the suite's sensors see 0.8 m, which caps the derived range).
+DEFAULT_SENSING_RANGE = PAPER_SENSING_RANGE
 
 #: Keys of an episode record (:func:`episode_record`), in order.
 RECORD_KEYS = (

@@ -290,10 +290,18 @@ def _check_scan(sensor: Any, kind: str, option: str) -> None:
 
 def _controller(pre: Preset, spec: Any, method: str, solver: str,
                 controller_options: dict[str, Any] | None, controller: Any,
+                sensor_range: float | None = None, projected: bool = False,
                 ) -> tuple[Any, dict[str, Any]]:
     opts = {**pre.controller, **(controller_options or {})}
-    if "behaviours" not in opts and controller is None:
+    if "behaviours" not in opts and controller is None and pre.behaviours:
+        # a preset without behaviours leaves them to the controller (mobo.control.defaults)
         opts["behaviours"] = pre.make_behaviours()
+    # what the loop knows of its sensor caps the derived range; its own inside projection
+    # stage (build_stages) replaces the controller's
+    if sensor_range is not None:
+        opts.setdefault("sensor_range", float(sensor_range))
+    if projected:
+        opts.setdefault("inside_margin", None)
     mo = pre.method_options_for(method)
     if "method_options" not in opts and mo is not None:
         opts["method_options"] = mo
@@ -348,7 +356,9 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
         _check_scan(sensor, scn.sensor.kind, "guide")
     stages = build_stages(pre, spec.radius, mem, gd, settings["inside_margin"],
                           settings["voxel"])
-    ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"])
+    ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"],
+                             getattr(sensor, "max_range", None),
+                             settings["inside_margin"] is not None)
     log = _ContactLog()
     world.space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=log.begin)
     termination = Termination(

@@ -188,10 +188,12 @@ def default_preset_name(plant: str, guided: bool = False) -> str:
 
 # ----------------------------------------------------------------------------- the presets
 _LOOP_NOTES = {
-    "behaviours.heading.beta": "heading width 90 deg: with aspiration 0.7 the heading is "
+    "behaviours.heading.beta": "derived: mobo.control.defaults.HEADING_BETA. Heading "
+        "width 90 deg: with aspiration 0.7 the heading is "
         "satisfied within beta*sqrt(1/0.7-1) = 59 deg of the goal bearing; the library's "
         "45 deg (29 deg band) stops the robot in front of every obstacle",
-    "method_options.hierarchical.tolerance": "the library's 0.05 was set for its steeper "
+    "method_options.hierarchical.tolerance": "derived: mobo.control.defaults."
+        "METHOD_OPTIONS. The library's 0.05 was set for its steeper "
         "heading (T_h = 1 s, beta = 45 deg); with this flatter heading it swallows every "
         "heading difference in the window and the robot circles; 0.01 restores the "
         "angular resolution",
@@ -233,12 +235,17 @@ _MEMORY_NOTES = {
     "memory.clear_width": "1 cm: only a ray passing (almost) through a stored point erases "
         "it, so a thin post touched once by a ray stays when the next rays pass beside it",
     "memory.clear_margin": "10 cm: the ray must return at least this far beyond the point",
-    "controller.safety_margin": "1 cm (issue 12): with the bare radius the safety filter's "
+    "controller.safety_margin": "derived: mobo.control.defaults.safety_margin (a_max T^2/2 "
+        "+ 5 mm, whole cm up: 0.01 m for the cylinder and the snake). "
+        "1 cm (issue 12): with the bare radius the safety filter's "
         "arcs graze walls by 0.15-0.6 mm (suite, 3 seeds: the plant ramps its speed and turn "
         "rate over the period while the filter assumes the commanded arc from the start, "
         "a_max T^2 / 2 = 0.6 mm, plus range noise); the margin absorbs both, and inside it "
         "the filter only lets the robot recede (mobo.control.safety)",
-    "inside_margin": "1.5 cm, beyond the 1 cm safety margin: readings inside it move out to "
+    "inside_margin": "derived: mobo.control.defaults.inside_margin (the safety margin + 5 "
+        "mm); the loop's stage does it (before the guide and decimation), so the controller's "
+        "own projection is off in the loop. "
+        "1.5 cm, beyond the 1 cm safety margin: readings inside it move out to "
         "radius + 1.5 cm. The infrared noise at short range puts many readings inside the "
         "margin: with 2 mm (so that the filter's recovery handles them) the robot stalled "
         "beside walls 4-6 cm away (weighted: 0 of 24 suite runs reached the goal with a "
@@ -260,8 +267,10 @@ CYLINDER = register(Preset(
     method_options={"hierarchical": {"tolerance": 0.01}, **_PEERS},
     memory=_MEMORY, use_memory=True, controller=_CONTROLLER, inside_margin=INSIDE_MARGIN,
     notes={**_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES,
-           "behaviours.heading.horizon": "0.25 s: a short heading horizon turns the robot "
-               "toward the goal bearing without over-steering (docs/metrics.md)",
+           "behaviours.heading.horizon": "derived: mobo.control.defaults.heading_horizon "
+               "(20 deg at omega_max 1.5 rad/s = 0.23 s, 5 periods = 0.25 s). 0.25 s: a "
+               "short heading horizon turns the robot toward the goal bearing without "
+               "over-steering (docs/metrics.md)",
            "behaviours.clearance.aspiration": "the library default: a free arc of 0.4 m is "
                "satisfactory"},
 ))
@@ -288,10 +297,13 @@ _SNAKE = {
 }
 _SNAKE_NOTES = {
     **_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES,
-    "behaviours.heading.horizon": "0.5 s: the snake turns at most 0.69 rad/s and its turn "
-        "rate lags the gait; a longer horizon asks for gentler turn rates",
-    "behaviours.clearance.aspiration": "0.7 (a free arc of 0.56 m): the turn rate lags the "
-        "command by about a second, so the snake asks for more room",
+    "behaviours.heading.horizon": "derived: mobo.control.defaults.heading_horizon (20 deg "
+        "at omega_max 0.69 rad/s = 0.505 s, 10 periods = 0.5 s). 0.5 s: the snake turns at "
+        "most 0.69 rad/s and its turn rate lags the gait; a longer horizon asks for gentler "
+        "turn rates",
+    "behaviours.clearance.aspiration": "0.7 (a free arc of 0.56 m; the library's and the "
+        "derived 0.5 is the cylinder's): the turn rate lags the command by about a second, so "
+        "the snake asks for more room",
     "controller.window_center": "the measured (gait-cycle averaged) velocity lags the "
         "command by half a gait period: centre the dynamic window on the previous command",
     "plant_params.frame": "the snake is seen through its head (the paper's Fig. 6): the "
@@ -350,11 +362,15 @@ BARN_JACKAL = register(Preset(
         "behaviours.heading.beta": "60 deg with aspiration 0.9: satisfied within 20 deg of "
             "the waypoint bearing (tuned on the train split)",
         "behaviours.heading.aspiration": "see beta: 0.9 narrows the satisfied band to 20 deg",
-        "behaviours.heading.horizon": "0.5 s (tuned on the train split)",
+        "behaviours.heading.horizon": "0.5 s (tuned on the train split; the derived "
+            "mobo.control.defaults.heading_horizon is 0.2 s: 20 deg at 1.57 rad/s)",
         "controller.sensing_range": "1.5 m of the 3 m laser: the free arcs that matter at "
-            "0.5 m/s",
+            "0.5 m/s (2 s of look-ahead; the derived mobo.control.defaults.sensing_range "
+            "looks 2.5 s ahead: 1.75 m)",
         "controller.safety_margin": "3 cm of inflation over the 0.25 m disc (the reference "
-            "paths keep 5 cm to spare)",
+            "paths keep 5 cm to spare; the derived mobo.control.defaults.safety_margin is "
+            "1 cm)",
+
         "controller.budget": "no wall-clock budget: the same seed gives the same episode",
         "plant_params.radius": "the jackal plant's (mobo.sim.plants.jackal): the Jackal is "
             "0.51 m x 0.43 m; a 0.25 m disc (0.5 m wide, between footprint width and length) "
@@ -365,7 +381,9 @@ BARN_JACKAL = register(Preset(
         "sensor.fov": "the benchmark's 2D laser: 270 deg, 360 beams, 3 m range, 1 cm noise",
         "guide.lookahead": "look-ahead along the known map's shortest path [m]",
         "guide.sight": "the waypoint's straight segment keeps 2 cm beyond the radius",
-        "inside_margin": "readings inside the bare radius plus 2 mm (range noise) move out",
+        "inside_margin": "readings inside the bare radius plus 2 mm (range noise) move out; "
+            "the controller's own (derived) projection is off (mobo.lab.barn): the recovery "
+            "controller steers out of readings inside the safety margin, which it would hide",
         "voxel": "a laser sees each 15 cm cylinder with many beams: one per 5 cm cell",
         "recovery": "inside its own safety margin every arc of the main controller has zero "
             "free length: a bare-radius controller steers out",
@@ -390,8 +408,11 @@ BARN_JACKAL_RECT = register(Preset(
         **{k: v for k, v in BARN_JACKAL.notes.items() if k.startswith(("behaviours.",
                                                                         "stuck_"))},
         "controller.sensing_range": "3 m: the free arcs that matter at 2 m/s (about 1 s "
-            "ahead); the laser sees 30 m",
-        "controller.safety_margin": "3 cm over the circumscribed disc, as barn-jackal",
+            "ahead); the laser sees 30 m (the derived mobo.control.defaults.sensing_range, "
+            "2.5 s ahead plus braking, is 6.3 m: twice the points in range per cycle)",
+        "controller.safety_margin": "derived: mobo.control.defaults.safety_margin (20 m/s^2 "
+            "x (0.05 s)^2 / 2 + 5 mm = 3 cm) over the circumscribed disc, as barn-jackal",
+
         "controller.budget": "no wall-clock budget: the same seed gives the same episode",
         "plant_params.length": "the Jackal's footprint 0.42 x 0.33 m: the challenge's "
             "costmap_common_params.yaml; the controller plans with its circumscribed disc "
@@ -416,6 +437,22 @@ BARN_JACKAL_RECT = register(Preset(
             "to one reading per 5 cm cell",
         "recovery": "as barn-jackal", "stop_on_contact": "the protocol",
     },
+))
+
+DEFAULTS = register(Preset(
+    name="defaults",
+    description="Controller(spec, method, solver) told nothing: every controller setting "
+                "derived from the robot (mobo.control.defaults) in the suite's loop",
+    memory=_MEMORY, use_memory=True, inside_margin=None,
+    notes={**{k: v for k, v in _MEMORY_NOTES.items() if k.startswith(("memory", "use_"))},
+           "stuck_time": _LOOP_NOTES["stuck_time"],
+           "stuck_distance": _LOOP_NOTES["stuck_distance"],
+           "inside_margin": "None: no loop stage; the controller projects readings inside the "
+               "body itself (mobo.control.defaults.inside_margin)",
+           "behaviours": "none: the controller derives them (mobo.control.defaults.behaviours)",
+           "controller": "none: sensing range (capped by the sensor's range, which the loop "
+               "passes), safety margin, inside projection and method options are derived "
+               "(mobo.control.defaults)"},
 ))
 
 

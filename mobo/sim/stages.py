@@ -31,6 +31,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from mobo.control.inside import project_inside
 from mobo.sim.guide import CostToGo
 from mobo.sim.memory import ObstacleMemory
 from mobo.types import Pose
@@ -128,22 +129,6 @@ def run_stages(stages: Sequence[Stage], p: Perception,
 
 
 # ----------------------------------------------------------------------------- the stages
-def project_inside(points: np.ndarray, distance: float) -> np.ndarray:
-    """Move points (M, 2) closer than ``distance`` [m] to the origin out to that distance."""
-    p = np.asarray(points, float).reshape(-1, 2)
-    if p.size == 0:
-        return p
-    d = np.hypot(p[:, 0], p[:, 1])
-    near = d < distance
-    if not near.any():
-        return p
-    p = p.copy()
-    dn = np.maximum(d[near], 1e-12)
-    p[near] *= (distance / dn)[:, None]
-    p[near & (d < 1e-12)] = (distance, 0.0)
-    return p
-
-
 @dataclass(frozen=True)
 class InsideProjection:
     """Readings closer than ``distance`` [m] to the reference point move out to it.

@@ -1,0 +1,143 @@
+"""Settings derived from the robot: what ``Controller(robot, method)`` uses when told nothing else.
+
+The one home of these rules (issue 17, item 1). Each is a small function of the
+:class:`~mobo.types.RobotSpec` (and of the sensor's range where one is given), so any disc
+or polygon robot (seen through its circumscribed disc) gets settings scaled to its own speed,
+braking and turn limits instead of the paper's 0.3 m/s cylinder's. The closed loop's presets
+(:mod:`mobo.sim.presets`) are thin overrides of these rules: their notes say ``derived:`` where a
+value equals a rule's and why where it differs.
+
+The rules, in SI units (metres, seconds, radians):
+
+* sensing/clearance range L (:func:`sensing_range`): the distance covered in
+  :data:`LOOK_AHEAD_TIME` at full speed, plus the braking distance, plus the radius; never more
+  than the sensor sees;
+* safety margin (:func:`safety_margin`): the plant's speed ramp over one period plus a range
+  noise allowance, rounded up to whole centimetres;
+* inside-body projection (:data:`INSIDE_MARGIN`): readings inside the body move to its edge;
+* heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
+  :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
+* method options (:func:`method_options`): the hierarchical stage tolerance for that heading;
+* back end (:data:`DEFAULT_SOLVER`): ``grid`` (docs/performance.md, "Which back end").
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mobo.control.behaviours import Clearance, Forward, Heading
+from mobo.control.behaviours.base import Behaviour
+from mobo.types import RobotSpec, positive
+
+__all__ = [
+    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "INSIDE_MARGIN", "LOOK_AHEAD_TIME",
+    "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE", "behaviours",
+    "heading_horizon", "method_options", "safety_margin", "sensing_range",
+]
+
+#: The back end ``Controller`` and the ``mobo`` commands use unless told otherwise: the exact
+#: dense grid (README, "Which back end": 40-80x faster per step than IPOPT and within 1e-3 of
+#: its decision on nearly every cycle; reproducible).
+DEFAULT_SOLVER = "grid"
+
+#: The paper's clearance range [m] (its infrared sensors' 0.8 m): the classical peers' default
+#: and the range :mod:`mobo.lab.metrics` assumes for an episode that names none.
+PAPER_SENSING_RANGE = 0.8
+
+#: Look-ahead time [s] of the sensing range: the free arc that matters is what the robot covers
+#: in this time at full speed, beyond its braking distance and its body. The paper's 0.8 m
+#: infrared range is 2.1 s of travel at the cylinder's 0.3 m/s beyond those; 2.5 s keeps that
+#: range (capped by the 0.8 m sensor) for the cylinder and the snake.
+LOOK_AHEAD_TIME = 2.5
+
+#: Range noise allowance [m] of the safety margin: a few standard
+#: deviations of a lidar's 1-3 mm range noise; the suite's infrared ring is noisier at long
+#: range, not within the few centimetres where the margin acts.
+NOISE_ALLOWANCE = 0.005
+
+#: Resolution of the derived safety margin [m]: margins are whole centimetres, rounded up.
+MARGIN_STEP = 0.01
+
+#: Inside-projection margin [m] of the controller: readings nearer than radius + this move out
+#: to that distance (:func:`mobo.control.inside.project_inside`). 0: a reading inside the body
+#: (noise, or an obstacle already touching) goes to the body's edge, inside the safety margin,
+#: where the safety filter admits only commands that recede from it; a real obstacle never
+#: looks farther than it is. (Projecting beyond the margin, as the suite presets' 1.5 cm does
+#: for the infrared ring's centimetre noise, lets the robot creep into a wall whose readings
+#: are a few millimetres away: the presets' remaining static contacts, issue 12.)
+INSIDE_MARGIN = 0.0
+
+#: Heading error [rad] the heading behaviour's horizon is the full-rate turning time of: the
+#: cylinder's 0.25 s at 1.5 rad/s and the snake's 0.5 s at 0.69 rad/s (the suite presets'
+#: horizons, docs/results.md) are both about the time to turn 20 deg.
+HEADING_TURN = math.radians(20.0)
+
+#: Width beta [rad] of the heading behaviour's Pi function in the closed loop: with aspiration
+#: 0.7 the heading is satisfied within beta * sqrt(1/0.7 - 1) = 59 deg of the goal bearing; the
+#: library's 45 deg (a 29 deg band) stops the robot in front of every obstacle.
+HEADING_BETA = math.radians(90.0)
+
+#: Method options that go with the derived heading (per method name; other methods: none).
+#: The hierarchical method's 0.05 stage tolerance was set for the steeper library heading
+#: (T_h = 1 s, beta = 45 deg); with the flatter derived heading it swallows every heading
+#: difference in the window and the robot circles; 0.01 restores the angular resolution.
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {"hierarchical": {"tolerance": 0.01}}
+
+
+def sensing_range(robot: RobotSpec, sensor_range: float | None = None) -> float:
+    """Clearance range L [m]: v_max * LOOK_AHEAD_TIME + v_max^2 / (2 a_brake) + radius.
+
+    Args:
+        robot: the robot's limits (``v_max`` [m/s], ``a_brake`` [m/s^2], ``radius`` [m]).
+        sensor_range: the sensor's largest range [m] (``None``: unknown, no cap); points
+            beyond it are never seen, so a longer L would only count unseen space as free.
+
+    Returns:
+        L [m], at most ``sensor_range``.
+
+    """
+    v = robot.v_max
+    L = v * LOOK_AHEAD_TIME + v * v / (2.0 * robot.a_brake) + robot.radius
+    if sensor_range is None:
+        return L
+    return min(L, positive("sensor_range", sensor_range))
+
+
+def safety_margin(robot: RobotSpec) -> float:
+    """Safety margin [m] over the radius: accel_max T^2 / 2 + NOISE_ALLOWANCE, whole cm up.
+
+    The safety filter assumes the commanded arc from the start of the period while the plant
+    ramps its speed over it (at most accel_max T^2 / 2 off, T the control period); the range
+    noise allowance covers a reading a few millimetres short. With the bare radius the
+    filter's arcs graze walls by 0.15-0.6 mm (issue 12, suite presets).
+    """
+    raw = robot.accel_max * robot.period ** 2 / 2.0 + NOISE_ALLOWANCE
+    return math.ceil(raw / MARGIN_STEP - 1e-9) * MARGIN_STEP
+
+
+def heading_horizon(robot: RobotSpec) -> float:
+    """Heading horizon T_h [s]: the time to turn HEADING_TURN at omega_max, in whole periods.
+
+    The heading behaviour scores the heading error omega T_h - theta_target; over T_h a
+    full-rate turn covers HEADING_TURN, so the behaviour tells turn rates apart over the
+    window without over-steering. At least one control period.
+    """
+    periods = max(1, math.floor(HEADING_TURN / robot.omega_max / robot.period + 0.5))
+    return periods * robot.period
+
+
+def behaviours(robot: RobotSpec) -> list[Behaviour]:
+    """The paper's forward, heading and clearance behaviours shaped for ``robot``.
+
+    Forward and clearance keep the library's intervals, weights and aspirations; the
+    heading takes :func:`heading_horizon` and :data:`HEADING_BETA` (the library's
+    ``Heading()`` stays the paper's Pi function, beta 45 deg, T_h 1 s).
+    """
+    return [Forward(), Heading(horizon=heading_horizon(robot), beta=HEADING_BETA),
+            Clearance()]
+
+
+def method_options(method: str) -> dict[str, Any]:
+    """The ``method_options`` that go with :func:`behaviours` for ``method`` (a copy)."""
+    return dict(METHOD_OPTIONS.get(method, {}))
