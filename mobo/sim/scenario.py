@@ -540,10 +540,11 @@ def read_generator_keys(r: _Reader, cls: Any) -> dict[str, Any]:
 
 def _read_generator(r: _Reader) -> Any:
     kind = r.string("type", choices=GENERATORS.names())
+    kw: dict[str, Any]
     if hasattr(GENERATORS.get(kind), "toml_keys"):
         kw = read_generator_keys(r, GENERATORS.get(kind))
     elif kind == "clutter":
-        kw: dict[str, Any] = {"region": r.numbers("region", 4), "density": r.number("density")}
+        kw = {"region": r.numbers("region", 4), "density": r.number("density")}
         if "radius" in r.data:
             kw["radius"] = r.numbers("radius", 2)
         if "shapes" in r.data:

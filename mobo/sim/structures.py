@@ -109,11 +109,12 @@ class CorridorGenerator:
         object.__setattr__(self, "width", bounded_range("width", self.width, 0.0, MAX_SIZE))
         object.__setattr__(self, "offset",
                            bounded_range("offset", self.offset, 0.0, MAX_SIZE, open_low=False))
-        if not isinstance(self.bends, list | tuple) or len(self.bends) != 2:
-            raise ConfigError("bends", f"must be [min, max], got {self.bends!r}")
-        b0 = bounded_integer("bends[0]", self.bends[0], 1, 2)
-        b1 = bounded_integer("bends[1]", self.bends[1], b0, 2)
-        object.__setattr__(self, "bends", (b0, b1))
+        b = self.bends
+        if not isinstance(b, list | tuple) or len(b) != 2 \
+                or any(isinstance(c, bool) or not isinstance(c, int | np.integer) for c in b) \
+                or not 1 <= b[0] <= b[1] <= 2:
+            raise ConfigError("bends", f"needs integers 1 <= min <= max <= 2, got {b!r}")
+        object.__setattr__(self, "bends", (int(b[0]), int(b[1])))
         object.__setattr__(self, "thickness", positive_value("thickness", self.thickness))
         for name in ("keep_out_behind", "end"):
             value = positive_value(name, getattr(self, name), allow_zero=name != "end")
