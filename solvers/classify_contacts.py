@@ -1,11 +1,12 @@
 """Classify contacts (issue 12): was the obstacle seen before the contact?
 
 Re-simulates the episodes with a contact of a ``mobo compare --json`` file (same scenario,
-method, plant, seed, grid back end, default preset), records every observation the controller
-got, maps its points to the world with the pose of that period, and calls each run of negative
-clearance 'seen' when an observed point (sensor or memory) lay within radius + TOL of the
-robot's centre at its first period, observed before it (a controller-side defect), else 'never
-seen' (a sensing limit).
+method, plant, seed, grid back end, default preset) with :func:`mobo.lab.contacts.classified_record`
+and prints, per run of negative clearance, the first criterion of this script ('seen' when an
+observed point, sensor or memory, lay within radius + 2 cm of the robot's centre at its first
+period, observed before it: a controller-side defect; else 'never seen': a sensing limit) and
+the stricter one of :func:`mobo.lab.contacts.classify_contacts` (a return of the touched
+obstacle itself before the contact). ``solvers/safety_worlds.py`` uses the same classification.
 
 Usage (from the repository root, so that this tree's mobo is imported)::
 
@@ -14,54 +15,25 @@ Usage (from the repository root, so that this tree's mobo is imported)::
 import json
 import sys
 
-import numpy as np
+from mobo.lab.compare import Job
+from mobo.lab.contacts import classified_record
 
-from mobo.control.controller import Controller
-from mobo.sim.loop import simulate
-
-TOL = 0.02
 SKIP = set(sys.argv[2].split(",")) if len(sys.argv) > 2 else set()
-LOG = []
-_orig = Controller.step
-def _rec(self, obs):
-    LOG.append(np.asarray(obs.points, float).reshape(-1, 2).copy())
-    return _orig(self, obs)
-Controller.step = _rec
-
-def world(points, pose):
-    x, y, th = pose
-    c, s = np.cos(th), np.sin(th)
-    return np.column_stack((x + c * points[:, 0] - s * points[:, 1],
-                            y + s * points[:, 0] + c * points[:, 1]))
 
 recs = json.load(open(sys.argv[1]))
 tot = {"seen": 0, "never seen": 0}
+strict = {"seen": 0, "never seen": 0}
 for r in recs:
     if not r["collided"] or r["scenario"] in SKIP:
         continue
-    LOG.clear()
-    kw = {}
-    if r.get("world_seed") is not None:
-        kw["world_seed"] = r["world_seed"]
-    ep = simulate(r["scenario"], r["method"], plant=r["plant"], seed=r["seed"], solver="grid",
-                  record=False, **kw)
-    out = []
-    clr = np.asarray(ep.clearance, float)
-    neg = clr < 0
-    firsts = [k for k in range(len(neg)) if neg[k] and (k == 0 or not neg[k - 1])]
-    for k in firsts:
-        # clearance index k is the pose after period k-1: observations 0..k-1 came before
-        x, y = ep.pose[k][0], ep.pose[k][1]
-        seen = False
-        for j in range(min(k, len(LOG))):
-            if LOG[j].shape[0] == 0:
-                continue
-            w = world(LOG[j], ep.pose[j])
-            if np.hypot(w[:, 0] - x, w[:, 1] - y).min() <= ep.radius + TOL:
-                seen = True
-                break
-        out.append("seen" if seen else "never seen")
-        tot[out[-1]] += 1
-    print(r["scenario"], r["method"], r["seed"], r.get("world_seed"), len(firsts), out,
+    job = Job(r["scenario"], r["method"], r["plant"], r["seed"], "grid", None,
+              options={"world_seed": r.get("world_seed")})
+    contacts = classified_record(job)["contacts"]
+    out = ["seen" if c["seen_near"] else "never seen" for c in contacts]
+    for c, o in zip(contacts, out, strict=True):
+        tot[o] += 1
+        strict["seen" if c["seen"] else "never seen"] += 1
+    print(r["scenario"], r["method"], r["seed"], r.get("world_seed"), len(contacts), out,
           f"min clearance {r['min_clearance_cm']:.3f} cm", flush=True)
 print("TOTAL", tot)
+print("TOTAL (a return of the touched obstacle before the contact)", strict)
