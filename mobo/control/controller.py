@@ -249,22 +249,9 @@ class Controller:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
-        self.safety_margin = (defaults.safety_margin(robot) if safety_margin is None else
-                              positive("safety_margin", safety_margin, allow_zero=True))
-        #: readings nearer than this [m] move out to it (None: no projection)
-        self.inside_distance = _inside_distance(robot.radius, inside_margin)
-        self.fov = _check_fov(fov)
-        # the disc the clearance geometry uses: the robot inflated by the safety margin
-        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
-        #: the admissibility rule every returned command passes (mobo.control.safety)
-        self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
-        self.sensing_range = (defaults.sensing_range(robot, sensor_range)
-                              if sensing_range is None else
-                              positive("sensing_range", sensing_range))
+        self._set_geometry(safety_margin, sensing_range, sensor_range, inside_margin, fov)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
-        if not isinstance(arrival, bool):
-            raise ConfigError("arrival", f"must be True or False, got {arrival!r}")
-        self.arrival = arrival
+        self.arrival = _check_arrival(arrival)
         self.polish = bool(polish)
         self.window_center = _check_window_center(window_center)
         self._max_points, self.warm_grid, self._grid_shape = _check_sizes(max_points, warm_grid,
@@ -274,8 +261,8 @@ class Controller:
         self._settings = EngineSettings(
             self.geometry_spec, self.sensing_range, self._max_points, self._grid_shape,
             METHODS.get(_check_name("method", method)),
-            (defaults.method_options(method) if method_options is None else
-             _check_options("method_options", method_options)),
+            defaults.method_options(method) if method_options is None else
+            _check_options("method_options", method_options),
             BACKENDS.get(_check_name("solver", solver)),
             _check_options("solver_options", solver_options))
         # the engine of every behaviour; under faults one more per set of survivors
@@ -298,6 +285,28 @@ class Controller:
     _reserve = 0.0
     #: the last cycle's braking command: (situation, window, (v, omega, safe))
     _brake_memo: tuple[Situation, Window, tuple[float, float, bool]] | None = None
+
+    def _set_geometry(self, safety_margin: float | None, sensing_range: float | None,
+                      sensor_range: float | None, inside_margin: float | str | None,
+                      fov: float | None) -> None:
+        """The margin, the inflated disc and its filter, L, the projection and the field of view.
+
+        Unset (``None``) margin and range are derived from :attr:`robot`
+        (:mod:`mobo.control.defaults`).
+        """
+        robot = self.robot
+        self.safety_margin = (defaults.safety_margin(robot) if safety_margin is None else
+                              positive("safety_margin", safety_margin, allow_zero=True))
+        #: readings nearer than this [m] move out to it (None: no projection)
+        self.inside_distance = _inside_distance(robot.radius, inside_margin)
+        self.fov = _check_fov(fov)
+        # the disc the clearance geometry uses: the robot inflated by the safety margin
+        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
+        #: the admissibility rule every returned command passes (mobo.control.safety)
+        self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
+        self.sensing_range = (defaults.sensing_range(robot, sensor_range)
+                              if sensing_range is None else
+                              positive("sensing_range", sensing_range))
 
     @property
     def behaviours(self) -> list[Behaviour]:
@@ -821,6 +830,13 @@ def _inside_distance(radius: float, inside_margin: float | str | None) -> float 
                               f"{inside_margin!r}")
         return radius + defaults.INSIDE_MARGIN
     return radius + positive("inside_margin", inside_margin, allow_zero=True)
+
+
+def _check_arrival(arrival: bool) -> bool:
+    """``arrival`` if it is True or False, else ConfigError."""
+    if not isinstance(arrival, bool):
+        raise ConfigError("arrival", f"must be True or False, got {arrival!r}")
+    return arrival
 
 
 def _check_fov(fov: float | None) -> float | None:
