@@ -32,6 +32,7 @@ import pytest
 from mobo import Controller, Observation
 from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import exact_select
+from mobo.control.behaviours import default_behaviours
 from mobo.control.geometry import arc_distance
 from mobo.control.window import Window
 from mobo.types import STATUSES
@@ -60,6 +61,17 @@ def observation(c: dict) -> Observation:
                        v=c["v"], omega=c["omega"])
 
 
+#: The paper's problem (its behaviours, L 0.8 m, the bare radius, no inside projection): the
+#: back ends are compared on it, not on the settings Controller derives from the robot.
+PAPER = {"sensing_range": 0.8, "safety_margin": 0.0, "inside_margin": None}
+
+
+def paper_controller(method: str, solver: str) -> Controller:
+    """``Controller(ROBOT, method, solver)`` on the paper's problem (:data:`PAPER`)."""
+    return Controller(ROBOT, method=method, solver=solver, behaviours=default_behaviours(),
+                      method_options={}, **PAPER)
+
+
 _RUNS: dict[tuple[str, str], list] = {}
 _REFS: dict[str, list] = {}
 
@@ -72,7 +84,7 @@ def replay(backend: str, method: str) -> list:
     """
     key = (backend, method)
     if key not in _RUNS:
-        ctrl = Controller(ROBOT, method=method, solver=backend)
+        ctrl = paper_controller(method, backend)
         out = []
         for c in CYCLES:
             ctrl.previous = tuple(c["prev"])  # replay: the state the recorded cycle started from
@@ -85,7 +97,7 @@ def replay(backend: str, method: str) -> list:
 def reference(method: str) -> list:
     """Exact scores of the dense-grid optimum per cycle (None if nothing is admissible)."""
     if method not in _REFS:
-        ctrl = Controller(ROBOT, method=method, solver="grid")
+        ctrl = paper_controller(method, "grid")
         refs = []
         for c in CYCLES:
             ctrl.previous = tuple(c["prev"])
