@@ -57,6 +57,7 @@ from mobo.sim.stages import (
     ObstacleMemoryStage,
     Perception,
     ScanMapper,
+    ScanProjection,
     Stage,
     WaypointGuide,
     project_inside,
@@ -192,7 +193,10 @@ def build_stages(preset: Preset, radius: float,
 
     Obstacle memory, the guide's map update (a guide with ``update(t, sensor_pose, angles,
     ranges)``), inside-body projection to ``radius + inside_margin``, the guide's waypoint,
-    decimation with cell ``voxel``. Stages whose setting is off are left out.
+    decimation with cell ``voxel``. Stages whose setting is off are left out. With a memory
+    the projection is applied to the scan before the memory stores it
+    (:class:`~mobo.sim.stages.ScanProjection`, after the map update), so that a projected
+    reading stays where it was projected and remembered points are never moved.
 
     Args:
         preset: the preset (for the record; the numbers are the other arguments).
@@ -206,10 +210,14 @@ def build_stages(preset: Preset, radius: float,
     del preset
     stages: list[Stage] = []
     if memory is not None:
+        if isinstance(guide, ScanMapper):
+            stages.append(MapUpdate(guide))
+        if inside_margin is not None:
+            stages.append(ScanProjection(radius + inside_margin))
         stages.append(ObstacleMemoryStage(memory))
-    if isinstance(guide, ScanMapper):
+    elif isinstance(guide, ScanMapper):
         stages.append(MapUpdate(guide))
-    if inside_margin is not None:
+    if inside_margin is not None and memory is None:
         stages.append(InsideProjection(radius + inside_margin))
     if guide is not None:
         stages.append(GuideWaypoint(guide))
@@ -342,6 +350,8 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
         mem = make_memory(kw["memory"], pre)
     if mem is not None:
         _check_scan(sensor, scn.sensor.kind, "memory")
+        if mem.noise is None:  # noise-aware clearing (ObstacleMemory.clear_sigmas)
+            mem.noise = getattr(sensor, "sigma_at", None)
     gd = make_guide(guide, world.obstacles_outline(0.0), scn.start[:2], scn.goal, spec.radius,
                     scn.plant, pre)
     if isinstance(gd, ScanMapper):

@@ -15,14 +15,18 @@ once it has left the field of view (docs/metrics.md, "Closed-loop settings")::
 Only returns nearer than ``max_range`` are stored (the infrared noise grows outside its
 effective band, docs/plants.md), points farther than ``keep_radius`` from the sensor are
 dropped, and a stored point is forgotten when a current ray passes within ``clear_width``
-of it and returns at least ``clear_margin`` beyond it (the space is seen to be free: a
-moved obstacle or a noisy return). Everything is deterministic: no random numbers, and
-the order of the points depends only on the sequence of updates.
+of it and returns beyond it by at least ``clear_margin`` and ``clear_sigmas`` standard
+deviations of the sensor's range noise at the point's range (``noise``): the space is seen
+to be free (a moved obstacle or a noisy return), and a noisy long reading of a real wall
+does not erase it (docs/results.md, "Remaining static contacts"). Everything is
+deterministic: no random numbers, and the order of the points depends only on the sequence
+of updates.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +51,13 @@ class ObstacleMemory:
             can clear it [m] (>= 0; 0 disables clearing).
         clear_margin: the ray must return (or see nothing) at least this far beyond
             the point [m] (>= 0).
+        clear_sigmas: and at least this many noise standard deviations beyond it (>= 0;
+            0, or no ``noise``, leaves ``clear_margin`` alone): with the infrared sensor's
+            sigma of 10 cm at 8 cm range a fixed 10 cm margin lets one noisy long reading in
+            six erase a real wall point beside the robot; with 2 sigmas one in 44.
+        noise: range noise standard deviation [m] of the sensor at a true range [m]
+            (array in, array out; e.g. :meth:`~mobo.sim.sensors.InfraredSensor.sigma_at`),
+            or ``None`` (the closed loop sets the sensor's when it has one).
 
     Raises:
         ConfigError: a parameter out of range (the error names it).
@@ -60,6 +71,8 @@ class ObstacleMemory:
     keep_radius: float = 1.2
     clear_width: float = 0.02
     clear_margin: float = 0.10
+    clear_sigmas: float = 0.0
+    noise: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _xy: np.ndarray = field(init=False, repr=False)
     _t: np.ndarray = field(init=False, repr=False)
     _now: float = field(init=False, repr=False, default=-math.inf)
@@ -67,7 +80,7 @@ class ObstacleMemory:
     def __post_init__(self) -> None:
         for name, strict in (("duration", True), ("cell", True), ("max_range", True),
                              ("keep_radius", True), ("clear_width", False),
-                             ("clear_margin", False)):
+                             ("clear_margin", False), ("clear_sigmas", False)):
             x = getattr(self, name)
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
                     or x < 0 or (strict and x == 0):
@@ -126,18 +139,8 @@ class ObstacleMemory:
             keep = (ts >= t - self.duration - 1e-9) & (
                 np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) <= self.keep_radius)
             xy, ts = xy[keep], ts[keep]
-        # free-space clearing by the current rays
         if ts.size and self.clear_width > 0 and a.size:
-            rel = to_frame(xy, (sx, sy, sth))  # x along the sensor heading
-            ca, sa = np.cos(a), np.sin(a)
-            along = rel[:, :1] * ca + rel[:, 1:] * sa  # (M, n)
-            across = np.abs(-rel[:, :1] * sa + rel[:, 1:] * ca)
-            beyond = np.where(np.isfinite(r), r, np.inf)[None, :]
-            seen_free = (along > 0) & (across <= self.clear_width) & (
-                beyond >= along + self.clear_margin)
-            # a ray with no return only proves free space up to the stored range limit
-            seen_free &= np.isfinite(beyond) | (along + self.clear_margin <= self.max_range)
-            keep = ~seen_free.any(axis=1)
+            keep = ~self._seen_free(xy, (sx, sy, sth), a, r)
             xy, ts = xy[keep], ts[keep]
         # new returns
         hit = np.isfinite(r) & (r <= self.max_range)
@@ -157,6 +160,33 @@ class ObstacleMemory:
                 order.sort()
                 xy, ts = xy[order], ts[order]
         self._xy, self._t = xy, ts
+
+    def clearance_margin(self, along: np.ndarray) -> np.ndarray:
+        """How far [m] beyond a stored point at range ``along`` [m] a ray must return to clear it.
+
+        ``max(clear_margin, clear_sigmas * noise(along))``: a real obstacle at the point
+        returns that far beyond it with probability ``Phi(-clear_sigmas)`` at most.
+        """
+        along = np.asarray(along, float)
+        margin = np.full(along.shape, self.clear_margin)
+        if self.noise is None or self.clear_sigmas <= 0:
+            return margin
+        sigma = np.asarray(self.noise(np.maximum(along, 0.0)), float)
+        return np.maximum(margin, self.clear_sigmas * sigma)
+
+    def _seen_free(self, xy: np.ndarray, sensor_pose: Pose, a: np.ndarray,
+                   r: np.ndarray) -> np.ndarray:
+        """Stored points (M,) a current ray shows to be free space (:meth:`clearance_margin`)."""
+        rel = to_frame(xy, sensor_pose)  # x along the sensor heading
+        ca, sa = np.cos(a), np.sin(a)
+        along = rel[:, :1] * ca + rel[:, 1:] * sa  # (M, n)
+        across = np.abs(-rel[:, :1] * sa + rel[:, 1:] * ca)
+        beyond = np.where(np.isfinite(r), r, np.inf)[None, :]
+        margin = self.clearance_margin(along)
+        seen_free = (along > 0) & (across <= self.clear_width) & (beyond >= along + margin)
+        # a ray with no return only proves free space up to the stored range limit
+        seen_free &= np.isfinite(beyond) | (along + margin <= self.max_range)
+        return np.asarray(seen_free.any(axis=1))
 
     def points(self, frame_pose: Pose, before: float | None = None) -> np.ndarray:
         """Stored points (M, 2) [m] in the frame of ``frame_pose`` (x forward, y left).

@@ -219,7 +219,8 @@ _CONTROLLER = {"safety_margin": 0.01}
 INSIDE_MARGIN = 0.015
 #: The closed loop's obstacle memory (issue 12): on in the suite's presets.
 _MEMORY = {"duration": 3.0, "cell": 0.03, "max_points": 300, "max_range": 0.6,
-           "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10}
+           "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10,
+           "clear_sigmas": 2.0}
 _MEMORY_NOTES = {
     "use_memory": "on (issue 12): a 120 deg fan of 15 rays sees a wall only while it is in "
         "front; most suite contacts were beside or behind the sensor fan",
@@ -233,6 +234,10 @@ _MEMORY_NOTES = {
     "memory.clear_width": "1 cm: only a ray passing (almost) through a stored point erases "
         "it, so a thin post touched once by a ray stays when the next rays pass beside it",
     "memory.clear_margin": "10 cm: the ray must return at least this far beyond the point",
+    "memory.clear_sigmas": "2 sigmas of the sensor's range noise at the point's range "
+        "(infrared: 10 cm at 8 cm, 5.6 cm in its band): with the fixed 10 cm alone one noisy "
+        "long reading in six erased a real wall point beside the robot (12 of the 23 "
+        "static contacts of 40 training worlds x 4 methods, solvers/classify_contacts.py)",
     "controller.safety_margin": "1 cm (issue 12): with the bare radius the safety filter's "
         "arcs graze walls by 0.15-0.6 mm (suite, 3 seeds: the plant ramps its speed and turn "
         "rate over the period while the filter assumes the commanded arc from the start, "

@@ -13,6 +13,8 @@ The stages (each usable on its own, outside ``simulate``):
 * :class:`MapUpdate`: feeds the scan to a guide that builds its own map
   (:class:`~mobo.sim.mapping.MapGuide`);
 * :class:`InsideProjection`: moves readings inside the robot's disc out to its edge;
+* :class:`ScanProjection`: the same on the raw scan, before the memory stores it, so that a
+  projected reading stays where it was projected (the loop's choice with a memory);
 * :class:`GuideWaypoint`: replaces the target (the goal) by a guide's look-ahead waypoint:
   any object with ``waypoint(pose) -> (x, y)``, e.g. the scan-map
   :class:`~mobo.sim.mapping.MapGuide` or the known-map :class:`KnownMapGuide`;
@@ -33,12 +35,12 @@ import numpy as np
 
 from mobo.sim.guide import CostToGo
 from mobo.sim.memory import ObstacleMemory
-from mobo.types import Pose
+from mobo.types import Pose, to_frame
 
 __all__ = [
     "Decimation", "GuideWaypoint", "InsideProjection", "KnownMapGuide", "MapUpdate",
-    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage", "WaypointGuide", "decimate",
-    "project_inside", "run_stages",
+    "ObstacleMemoryStage", "Perception", "ScanMapper", "ScanProjection", "Stage",
+    "WaypointGuide", "decimate", "project_inside", "project_scan", "run_stages",
 ]
 
 
@@ -160,6 +162,57 @@ class InsideProjection:
     def __call__(self, p: Perception) -> Perception:
         """Project the readings of ``p`` out of the disc (:func:`project_inside`)."""
         return dataclasses.replace(p, points=project_inside(p.points, self.distance))
+
+
+def project_scan(angles: np.ndarray, ranges: np.ndarray, sensor_pose: Pose, centre: Pose,
+                 distance: float) -> np.ndarray:
+    """Ranges (B,) [m] with every return closer than ``distance`` to ``centre`` moved out to it.
+
+    A ray from the sensor (``sensor_pose``, world frame; ``angles`` relative to its heading)
+    leaves the disc of radius ``distance`` [m] around ``centre`` (x, y, heading) at range
+    ``r0 = -b + sqrt(b^2 - (|s - c|^2 - distance^2))`` with ``b = d . (s - c)``; a return
+    shorter than ``r0`` becomes ``r0``. A sensor outside the disc changes nothing; ``inf``
+    (no return) stays.
+    """
+    a = np.asarray(angles, float).reshape(-1)
+    r = np.asarray(ranges, float).reshape(-1)
+    sx, sy, sth = (float(q) for q in sensor_pose)
+    ox, oy = sx - float(centre[0]), sy - float(centre[1])
+    c0 = ox * ox + oy * oy - distance * distance
+    if c0 >= 0.0 or r.size == 0:
+        return r
+    b = np.cos(sth + a) * ox + np.sin(sth + a) * oy
+    r0 = -b + np.sqrt(b * b - c0)
+    return np.where(np.isfinite(r) & (r < r0), r0, r)
+
+
+@dataclass(frozen=True)
+class ScanProjection:
+    """Returns closer than ``distance`` [m] to the reference point move out to it, on the scan.
+
+    The rule of :class:`InsideProjection` applied to the raw ranges (:func:`project_scan`),
+    and the perception's points rebuilt from them, so that an obstacle memory placed after
+    this stage stores a projected reading where it was projected: in the world frame it
+    stays put, and the robot cannot creep toward it period after period. (Projecting the
+    points each period instead moves them with the robot: a wall whose readings all fall
+    inside the disc reads ``distance`` away however close it is, and the safety filter then
+    admits the same small approach every period; docs/results.md, "Remaining static
+    contacts".)
+    """
+
+    distance: float
+    needs_scan: ClassVar[bool] = True
+    part: ClassVar[str] = "sensor"
+
+    def __call__(self, p: Perception) -> Perception:
+        """Project the scan of ``p`` and rebuild its points (robot frame) from it."""
+        angles, ranges = p.scan()
+        r = project_scan(angles, ranges, p.sensor_pose, p.pose, self.distance)
+        sx, sy, sth = p.sensor_pose
+        hit = np.isfinite(r)
+        ang = sth + np.asarray(angles, float)[hit]
+        world = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
+        return dataclasses.replace(p, ranges=r, points=to_frame(world, p.pose))
 
 
 def decimate(points: Any, cell: float) -> np.ndarray:
