@@ -114,12 +114,12 @@ def test_map_update_feeds_the_scan_to_the_mapper():
 
 
 def test_build_stages_orders_and_omits_stages():
-    """Scan projection, memory, waypoint, decimation (projection on points without a memory)."""
+    """Projection, memory, waypoint, decimation; switched-off stages are left out."""
     pre = get_preset("cylinder")
     assert build_stages(pre, 0.1) == []
     g = _StubGuide()
     kinds = [type(s).__name__ for s in build_stages(pre, 0.1, ObstacleMemory(), g, 0.01, 0.05)]
-    assert kinds == ["ScanProjection", "ObstacleMemoryStage", "GuideWaypoint", "Decimation"]
+    assert kinds == ["InsideProjection", "ObstacleMemoryStage", "GuideWaypoint", "Decimation"]
     kinds = [type(s).__name__ for s in build_stages(pre, 0.1, None, g, 0.01, 0.05)]
     assert kinds == ["InsideProjection", "GuideWaypoint", "Decimation"]
 

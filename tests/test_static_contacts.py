@@ -2,13 +2,14 @@
 
 Two mechanisms let the robot touch walls it had seen (solvers/classify_contacts.py on 40
 training worlds): a noisy long reading erased a real wall point from the obstacle memory, and
-readings projected out of the body each period moved with the robot, so a wall read "1.5 cm
-away" however close it was. Each test builds the situation and checks that it no longer
+remembered points projected out of the body each period moved with the robot, so a wall read
+"1.5 cm away" however close it was. Each test builds the situation and checks that it no longer
 touches (and, where cheap, that the old rule did).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -24,11 +25,10 @@ from mobo.sim.stages import (
     InsideProjection,
     ObstacleMemoryStage,
     Perception,
-    ScanProjection,
-    project_scan,
+    ring_exit,
     run_stages,
 )
-from mobo.types import Observation, RobotSpec, to_frame
+from mobo.types import Observation, RobotSpec
 
 SPEC = RobotSpec(radius=0.08, v_max=0.3, omega_max=1.5, accel_max=0.5, alpha_max=3.0,
                  period=0.05)
@@ -73,73 +73,84 @@ def test_clearance_margin_is_k_sigma_or_the_fixed_margin() -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-math.pi, math.pi),
-       st.lists(st.floats(0.0, 0.8), min_size=15, max_size=15))
-def test_projected_scan_points_lie_on_or_outside_the_ring(ox: float, oy: float, th: float,
-                                                         ranges: list[float]) -> None:
-    """Every projected return is at least the ring's distance from the centre; longer ones keep."""
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-math.pi, math.pi))
+def test_ring_exit_is_on_the_ring(ox: float, oy: float, th: float) -> None:
+    """Each ray from a sensor inside the ring leaves it at exactly the ring's distance."""
     d = 0.095
-    centre = (0.0, 0.0, 0.3)
-    sensor = (ox, oy, th)
-    r = np.array(ranges)
-    got = project_scan(ANGLES, r, sensor, centre, d)
+    r0 = ring_exit(ANGLES, (ox, oy, th), (0.0, 0.0, 0.3), d)
     a = th + ANGLES
-    pts = np.column_stack((ox + got * np.cos(a), oy + got * np.sin(a)))
-    assert (np.hypot(pts[:, 0], pts[:, 1]) >= d - 1e-9).all()
-    moved = got != r
-    assert (got[~moved] == r[~moved]).all()
-    np.testing.assert_allclose(np.hypot(pts[moved, 0], pts[moved, 1]), d, atol=1e-9)
+    pts = np.column_stack((ox + r0 * np.cos(a), oy + r0 * np.sin(a)))
+    assert (r0 > 0).all()
+    np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), d, atol=1e-9)
+    assert (ring_exit(ANGLES, (0.2, 0.0, th), (0.0, 0.0, 0.3), d) == 0).all()
 
 
 def _creep(stages: list, steps: int = 120) -> float:
-    """Drive head-on at a wall 6 cm ahead whose every reading is 0 (short-range noise).
+    """Drive at a wall seen exactly while 6 cm or more away, whose readings are 0 nearer.
 
-    A kinematic loop (x += v T, the commanded speed exactly) starting at 5 cm/s, as in the
-    recorded cave contact: each period the 15 rays return range 0, the stages make the
-    controller's points, the controller steps. Returns the smallest true clearance to the
-    wall [m].
+    A kinematic loop (x += v T, the commanded speed exactly) starting 10 cm from a wall
+    across the path at 5 cm/s, as in the recorded cave contact: beyond 6 cm of clearance the
+    15 rays return the exact range, nearer every reading is 0 (the infrared noise there is
+    ~10 cm). The stages make the controller's points; returns the least true clearance [m].
     """
     ctrl = Controller(SPEC, "weighted", "grid", safety_margin=0.01, budget=None)
-    wall = SPEC.radius + 0.06
+    wall = SPEC.radius + 0.10
     x, v, least = 0.0, 0.05, math.inf
     for k in range(steps):
         pose = (x, 0.0, 0.0)
-        ranges = np.zeros(ANGLES.size)
-        p = Perception(k * SPEC.period, pose, pose, np.zeros((ANGLES.size, 2)), (3.0, 0.0),
-                       ANGLES, ranges, sensed=ANGLES.size)
+        clear = wall - x - SPEC.radius
+        ranges = (wall - x) / np.cos(ANGLES) if clear > 0.06 else np.zeros(ANGLES.size)
+        ranges = np.where(ranges <= 0.8, ranges, np.inf)
+        hit = np.isfinite(ranges)
+        pts = np.column_stack((ranges[hit] * np.cos(ANGLES[hit]),
+                               ranges[hit] * np.sin(ANGLES[hit])))
+        p = Perception(k * SPEC.period, pose, pose, pts, (3.0, 0.0), ANGLES, ranges,
+                       sensed=int(hit.sum()))
         p = run_stages(stages, p)
         cmd = ctrl.step(Observation(p.points, (3.0 - x, 0.0), v, 0.0))
         v = cmd.v
-        x += v * math.cos(0.0) * SPEC.period
+        x += v * SPEC.period
         least = min(least, wall - x - SPEC.radius)
     return least
 
 
-def test_projection_that_moves_with_the_robot_creeps_into_the_wall() -> None:
-    """The old pipeline (memory, then points projected every period) touches: the mechanism."""
-    mem = _memory()
-    old = [ObstacleMemoryStage(mem), InsideProjection(SPEC.radius + INSIDE_MARGIN)]
+def test_projecting_remembered_points_creeps_into_the_wall() -> None:
+    """The old pipeline (memory, then every point projected each period) touches."""
+    old = [ObstacleMemoryStage(_memory()), InsideProjection(SPEC.radius + INSIDE_MARGIN)]
     assert _creep(old) <= 0.0
 
 
-def test_projected_scan_stored_in_memory_stops_short_of_the_wall() -> None:
-    """The loop's stages (scan projected, then remembered where projected) never touch."""
+def test_remembered_points_stay_put_and_stop_the_robot() -> None:
+    """The loop's stages (fresh readings projected, memory points kept) stop short of it."""
     stages = build_stages(get_preset("cylinder"), SPEC.radius, _memory(), None, INSIDE_MARGIN)
-    assert [type(s).__name__ for s in stages] == ["ScanProjection", "ObstacleMemoryStage"]
+    assert [type(s).__name__ for s in stages] == ["InsideProjection", "ObstacleMemoryStage"]
     assert _creep(stages) > 0.0
 
 
-def test_scan_projection_rebuilds_points_in_the_robot_frame() -> None:
-    """The rebuilt points are the projected returns in the robot frame, misses dropped."""
-    pose = (1.0, 2.0, 0.5)
-    sensor = (1.0 + 0.03 * math.cos(0.5), 2.0 + 0.03 * math.sin(0.5), 0.5)
-    angles = np.array([-0.5, 0.0, 0.5])
-    ranges = np.array([0.01, np.inf, 0.3])
-    p = Perception(0.0, pose, sensor, np.zeros((2, 2)), (0.0, 0.0), angles, ranges, sensed=2)
-    out = ScanProjection(0.1)(p)
-    assert out.ranges is not None and np.isinf(out.ranges[1]) and out.ranges[2] == 0.3
-    a = 0.5 + angles[[0, 2]]
-    world = np.column_stack((sensor[0] + out.ranges[[0, 2]] * np.cos(a),
-                             sensor[1] + out.ranges[[0, 2]] * np.sin(a)))
-    np.testing.assert_allclose(out.points, to_frame(world, pose), atol=1e-12)
-    assert math.isclose(float(np.hypot(*out.points[0])), 0.1, abs_tol=1e-12)
+def test_returns_inside_the_ring_are_not_stored_but_still_projected() -> None:
+    """A return inside the projection ring is projected for this period only, never stored."""
+    stages = build_stages(get_preset("cylinder"), SPEC.radius, _memory(), None, INSIDE_MARGIN)
+    angles, ranges = np.array([0.0, 0.3]), np.array([0.05, 0.3])
+    pts = np.column_stack((ranges * np.cos(angles), ranges * np.sin(angles)))
+    pose = (0.0, 0.0, 0.0)
+    out = run_stages(stages, Perception(0.0, pose, pose, pts, (1.0, 0.0), angles, ranges, 2))
+    assert math.isclose(float(np.hypot(*out.points[0])), SPEC.radius + INSIDE_MARGIN)
+    mem = stages[1].memory
+    np.testing.assert_allclose(mem.world_points, pts[1:], atol=1e-12)
+
+
+def test_points_inside_the_body_are_forgotten() -> None:
+    """A remembered point deeper than body_slack inside the disc goes; one outside stays."""
+    mem = _memory()
+    stage = ObstacleMemoryStage(mem, None, SPEC.radius)
+    mem.update(0.0, (0.0, 0.0, 0.0), np.array([0.0, 0.5]), np.array([0.3, 0.3]))
+    pose = (0.25, 0.0, 0.0)  # the first point is now 5 cm inside the disc
+    p = Perception(0.05, pose, pose, np.zeros((0, 2)), (1.0, 0.0), np.array([3.0]),
+                   np.array([np.inf]))
+    out = stage(p)
+    assert len(mem) == 1 and out.points.shape == (1, 2)
+    keep = ObstacleMemory(**{**get_preset("snake").memory})
+    ObstacleMemoryStage(keep, None, SPEC.radius)(dataclasses.replace(p, t=0.0, pose=(0, 0, 0)))
+    keep.update(0.0, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.3]))
+    ObstacleMemoryStage(keep, None, SPEC.radius)(p)
+    assert len(keep) == 1

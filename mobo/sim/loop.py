@@ -57,7 +57,6 @@ from mobo.sim.stages import (
     ObstacleMemoryStage,
     Perception,
     ScanMapper,
-    ScanProjection,
     Stage,
     WaypointGuide,
     project_inside,
@@ -194,9 +193,10 @@ def build_stages(preset: Preset, radius: float,
     Obstacle memory, the guide's map update (a guide with ``update(t, sensor_pose, angles,
     ranges)``), inside-body projection to ``radius + inside_margin``, the guide's waypoint,
     decimation with cell ``voxel``. Stages whose setting is off are left out. With a memory
-    the projection is applied to the scan before the memory stores it
-    (:class:`~mobo.sim.stages.ScanProjection`, after the map update), so that a projected
-    reading stays where it was projected and remembered points are never moved.
+    the projection comes before it and moves the fresh readings only; the memory stores no
+    return inside the projection's ring and forgets what lies inside the disc (with the
+    memory's ``body_slack``; :class:`~mobo.sim.stages.ObstacleMemoryStage`): remembered
+    points stay where they were seen (docs/results.md, "Remaining static contacts").
 
     Args:
         preset: the preset (for the record; the numbers are the other arguments).
@@ -212,9 +212,11 @@ def build_stages(preset: Preset, radius: float,
     if memory is not None:
         if isinstance(guide, ScanMapper):
             stages.append(MapUpdate(guide))
+        ring = None
         if inside_margin is not None:
-            stages.append(ScanProjection(radius + inside_margin))
-        stages.append(ObstacleMemoryStage(memory))
+            ring = radius + inside_margin
+            stages.append(InsideProjection(ring))
+        stages.append(ObstacleMemoryStage(memory, ring, radius))
     elif isinstance(guide, ScanMapper):
         stages.append(MapUpdate(guide))
     if inside_margin is not None and memory is None:

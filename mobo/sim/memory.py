@@ -55,6 +55,12 @@ class ObstacleMemory:
             0, or no ``noise``, leaves ``clear_margin`` alone): with the infrared sensor's
             sigma of 10 cm at 8 cm range a fixed 10 cm margin lets one noisy long reading in
             six erase a real wall point beside the robot; with 2 sigmas one in 44.
+        body_slack: with a robot radius given to :meth:`forget_within` callers (the
+            closed loop's :class:`~mobo.sim.stages.ObstacleMemoryStage`), stored points
+            deeper than this [m] inside the robot's disc are forgotten: the robot occupies
+            that space, so they were range noise (a touching obstacle penetrates well under
+            a millimetre). ``None``: never (a plant whose body is not the controller's disc,
+            e.g. the snake seen through its head).
         noise: range noise standard deviation [m] of the sensor at a true range [m]
             (array in, array out; e.g. :meth:`~mobo.sim.sensors.InfraredSensor.sigma_at`),
             or ``None`` (the closed loop sets the sensor's when it has one).
@@ -72,6 +78,7 @@ class ObstacleMemory:
     clear_width: float = 0.02
     clear_margin: float = 0.10
     clear_sigmas: float = 0.0
+    body_slack: float | None = None
     noise: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _xy: np.ndarray = field(init=False, repr=False)
     _t: np.ndarray = field(init=False, repr=False)
@@ -93,6 +100,13 @@ class ObstacleMemory:
             raise ConfigError("memory.max_points", f"must be an integer >= 1, got "
                                                    f"{self.max_points!r}")
         self.max_points = int(self.max_points)
+        if self.body_slack is not None:
+            b = self.body_slack
+            if isinstance(b, bool) or not isinstance(b, int | float) or not math.isfinite(b) \
+                    or b < 0:
+                raise ConfigError("memory.body_slack", f"must be None or a finite number >= 0, "
+                                                       f"got {b!r}")
+            self.body_slack = float(b)
         self.reset()
 
     def reset(self) -> None:
@@ -111,7 +125,7 @@ class ObstacleMemory:
         return self._xy.copy()
 
     def update(self, t: float, sensor_pose: Pose, angles: np.ndarray,
-               ranges: np.ndarray) -> None:
+               ranges: np.ndarray, store: np.ndarray | None = None) -> None:
         """Add one scan taken at time ``t`` [s] from ``sensor_pose`` (world frame).
 
         Args:
@@ -119,9 +133,11 @@ class ObstacleMemory:
             sensor_pose: sensor (x [m], y [m], heading [rad]) in the world frame.
             angles: (n,) ray angles relative to the sensor heading [rad].
             ranges: (n,) measured ranges [m]; ``inf`` (or nan) for no return.
+            store: (n,) which returns may be stored (default all); every ray clears.
 
         Raises:
-            ConfigError: time going backwards or mismatched ``angles`` / ``ranges``.
+            ConfigError: time going backwards or mismatched ``angles`` / ``ranges`` /
+                ``store``.
 
         """
         t = float(t)
@@ -144,6 +160,12 @@ class ObstacleMemory:
             xy, ts = xy[keep], ts[keep]
         # new returns
         hit = np.isfinite(r) & (r <= self.max_range)
+        if store is not None:
+            mask = np.asarray(store, bool).reshape(-1)
+            if mask.shape != r.shape:
+                raise ConfigError("store", f"need one flag per range, got {mask.shape} for "
+                                           f"{r.shape}")
+            hit &= mask
         if hit.any():
             ang = sth + a[hit]
             new = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
@@ -160,6 +182,16 @@ class ObstacleMemory:
                 order.sort()
                 xy, ts = xy[order], ts[order]
         self._xy, self._t = xy, ts
+
+    def forget_within(self, x: float, y: float, radius: float) -> None:
+        """Forget the stored points within ``radius`` [m] of (x, y) [m] (world frame).
+
+        The closed loop calls it with the robot's body (less a slack): space the robot
+        occupies is free, so a point stored there was range noise.
+        """
+        if self._t.size:
+            keep = np.hypot(self._xy[:, 0] - x, self._xy[:, 1] - y) >= radius
+            self._xy, self._t = self._xy[keep], self._t[keep]
 
     def clearance_margin(self, along: np.ndarray) -> np.ndarray:
         """How far [m] beyond a stored point at range ``along`` [m] a ray must return to clear it.

@@ -221,6 +221,8 @@ INSIDE_MARGIN = 0.015
 _MEMORY = {"duration": 3.0, "cell": 0.03, "max_points": 300, "max_range": 0.6,
            "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10,
            "clear_sigmas": 2.0}
+#: The cylinder's memory: its body is the controller's disc (the snake is seen through its head).
+_CYLINDER_MEMORY = {**_MEMORY, "body_slack": 0.002}
 _MEMORY_NOTES = {
     "use_memory": "on (issue 12): a 120 deg fan of 15 rays sees a wall only while it is in "
         "front; most suite contacts were beside or behind the sensor fan",
@@ -252,6 +254,13 @@ _MEMORY_NOTES = {
         "whose readings all show 1.5 cm (the remaining static contacts, 0.01-0.25 mm deep)",
 }
 
+_BODY_NOTE = {
+    "memory.body_slack": "2 mm: a remembered point deeper inside the disc was range noise "
+        "(the robot occupies that space; a touching obstacle penetrates well under 1 mm). "
+        "Noisy short readings inside the braking distance were stored, the robot braked onto "
+        "them and then stood still for the memory's 3 s (solvers/classify_contacts.py)",
+}
+
 _CYLINDER = {
     "forward": {},
     "heading": {"horizon": 0.25, "beta": math.radians(90.0)},
@@ -263,8 +272,9 @@ CYLINDER = register(Preset(
     description="the paper's reactive controller on the cylinder robot (Table 1)",
     behaviours=_CYLINDER,
     method_options={"hierarchical": {"tolerance": 0.01}, **_PEERS},
-    memory=_MEMORY, use_memory=True, controller=_CONTROLLER, inside_margin=INSIDE_MARGIN,
-    notes={**_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES,
+    memory=_CYLINDER_MEMORY, use_memory=True, controller=_CONTROLLER,
+    inside_margin=INSIDE_MARGIN,
+    notes={**_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES, **_BODY_NOTE,
            "behaviours.heading.horizon": "0.25 s: a short heading horizon turns the robot "
                "toward the goal bearing without over-steering (docs/metrics.md)",
            "behaviours.clearance.aspiration": "the library default: a free arc of 0.4 m is "
@@ -277,7 +287,8 @@ CYLINDER_GUIDED = register(Preset(
     behaviours={**_CYLINDER,
                 "heading": {"horizon": 0.25, "beta": math.radians(60.0), "aspiration": 0.9}},
     method_options={"hierarchical": {"tolerance": 0.01}, **_PEERS},
-    memory=_MEMORY, use_memory=True, controller=_CONTROLLER, inside_margin=INSIDE_MARGIN,
+    memory=_CYLINDER_MEMORY, use_memory=True, controller=_CONTROLLER,
+    inside_margin=INSIDE_MARGIN,
     notes={**CYLINDER.notes,
            "behaviours.heading.beta": "the guide's waypoint is a metre ahead on the path: "
                "with the reactive 59 deg band the robot turns past it and orbits; beta 60 deg "

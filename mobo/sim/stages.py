@@ -13,8 +13,6 @@ The stages (each usable on its own, outside ``simulate``):
 * :class:`MapUpdate`: feeds the scan to a guide that builds its own map
   (:class:`~mobo.sim.mapping.MapGuide`);
 * :class:`InsideProjection`: moves readings inside the robot's disc out to its edge;
-* :class:`ScanProjection`: the same on the raw scan, before the memory stores it, so that a
-  projected reading stays where it was projected (the loop's choice with a memory);
 * :class:`GuideWaypoint`: replaces the target (the goal) by a guide's look-ahead waypoint:
   any object with ``waypoint(pose) -> (x, y)``, e.g. the scan-map
   :class:`~mobo.sim.mapping.MapGuide` or the known-map :class:`KnownMapGuide`;
@@ -35,12 +33,12 @@ import numpy as np
 
 from mobo.sim.guide import CostToGo
 from mobo.sim.memory import ObstacleMemory
-from mobo.types import Pose, to_frame
+from mobo.types import Pose
 
 __all__ = [
     "Decimation", "GuideWaypoint", "InsideProjection", "KnownMapGuide", "MapUpdate",
-    "ObstacleMemoryStage", "Perception", "ScanMapper", "ScanProjection", "Stage",
-    "WaypointGuide", "decimate", "project_inside", "project_scan", "run_stages",
+    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage",
+    "WaypointGuide", "decimate", "project_inside", "ring_exit", "run_stages",
 ]
 
 
@@ -164,55 +162,23 @@ class InsideProjection:
         return dataclasses.replace(p, points=project_inside(p.points, self.distance))
 
 
-def project_scan(angles: np.ndarray, ranges: np.ndarray, sensor_pose: Pose, centre: Pose,
-                 distance: float) -> np.ndarray:
-    """Ranges (B,) [m] with every return closer than ``distance`` to ``centre`` moved out to it.
+def ring_exit(angles: np.ndarray, sensor_pose: Pose, centre: Pose,
+              distance: float) -> np.ndarray:
+    """Range (B,) [m] at which each ray leaves the disc of radius ``distance`` around ``centre``.
 
     A ray from the sensor (``sensor_pose``, world frame; ``angles`` relative to its heading)
-    leaves the disc of radius ``distance`` [m] around ``centre`` (x, y, heading) at range
-    ``r0 = -b + sqrt(b^2 - (|s - c|^2 - distance^2))`` with ``b = d . (s - c)``; a return
-    shorter than ``r0`` becomes ``r0``. A sensor outside the disc changes nothing; ``inf``
-    (no return) stays.
+    with direction ``d`` leaves it at ``-b + sqrt(b^2 - (|s - c|^2 - distance^2))``,
+    ``b = d . (s - c)``; 0 for a sensor outside the disc. A return shorter than this lies
+    inside the inside projection's ring (:class:`InsideProjection`).
     """
     a = np.asarray(angles, float).reshape(-1)
-    r = np.asarray(ranges, float).reshape(-1)
     sx, sy, sth = (float(q) for q in sensor_pose)
     ox, oy = sx - float(centre[0]), sy - float(centre[1])
     c0 = ox * ox + oy * oy - distance * distance
-    if c0 >= 0.0 or r.size == 0:
-        return r
+    if c0 >= 0.0:
+        return np.zeros(a.shape)
     b = np.cos(sth + a) * ox + np.sin(sth + a) * oy
-    r0 = -b + np.sqrt(b * b - c0)
-    return np.where(np.isfinite(r) & (r < r0), r0, r)
-
-
-@dataclass(frozen=True)
-class ScanProjection:
-    """Returns closer than ``distance`` [m] to the reference point move out to it, on the scan.
-
-    The rule of :class:`InsideProjection` applied to the raw ranges (:func:`project_scan`),
-    and the perception's points rebuilt from them, so that an obstacle memory placed after
-    this stage stores a projected reading where it was projected: in the world frame it
-    stays put, and the robot cannot creep toward it period after period. (Projecting the
-    points each period instead moves them with the robot: a wall whose readings all fall
-    inside the disc reads ``distance`` away however close it is, and the safety filter then
-    admits the same small approach every period; docs/results.md, "Remaining static
-    contacts".)
-    """
-
-    distance: float
-    needs_scan: ClassVar[bool] = True
-    part: ClassVar[str] = "sensor"
-
-    def __call__(self, p: Perception) -> Perception:
-        """Project the scan of ``p`` and rebuild its points (robot frame) from it."""
-        angles, ranges = p.scan()
-        r = project_scan(angles, ranges, p.sensor_pose, p.pose, self.distance)
-        sx, sy, sth = p.sensor_pose
-        hit = np.isfinite(r)
-        ang = sth + np.asarray(angles, float)[hit]
-        world = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
-        return dataclasses.replace(p, ranges=r, points=to_frame(world, p.pose))
+    return np.asarray(-b + np.sqrt(b * b - c0))
 
 
 def decimate(points: Any, cell: float) -> np.ndarray:
@@ -251,17 +217,37 @@ class ObstacleMemoryStage:
     """Add the remembered returns of an :class:`~mobo.sim.memory.ObstacleMemory`.
 
     The scan is stored (world frame) and the returns of earlier scans still remembered are
-    appended in the current robot frame.
+    appended in the current robot frame. Remembered points are never projected: a point
+    stays where it was seen, so the robot cannot creep toward it period after period.
+
+    Args:
+        memory: the memory.
+        ring: returns within this distance [m] of the reference point are not stored (the
+            inside projection's ring, radius + ``inside_margin``: there the infrared range
+            noise, ~10 cm, is larger than the distance; the fresh reading is projected, its
+            ray still clears). ``None``: store every return.
+        radius: the robot's disc [m]: stored points deeper inside it than the memory's
+            ``body_slack`` are forgotten (the robot occupies that space, so they were
+            noise). ``None`` (or no ``body_slack``): keep them.
     """
 
     memory: ObstacleMemory
+    ring: float | None = None
+    radius: float | None = None
     needs_scan: ClassVar[bool] = True
     part: ClassVar[str] = "sensor"
 
     def __call__(self, p: Perception) -> Perception:
         """Remember the scan of ``p`` and append the older returns to its points."""
         angles, ranges = p.scan()
-        self.memory.update(p.t, p.sensor_pose, angles, ranges)
+        store = None
+        if self.ring is not None:
+            store = ~(np.asarray(ranges, float) < ring_exit(angles, p.sensor_pose, p.pose,
+                                                              self.ring))
+        self.memory.update(p.t, p.sensor_pose, angles, ranges, store)
+        slack = self.memory.body_slack
+        if self.radius is not None and slack is not None:
+            self.memory.forget_within(p.pose[0], p.pose[1], self.radius - slack)
         old = self.memory.points(p.pose, before=p.t)
         if not old.shape[0]:
             return p
