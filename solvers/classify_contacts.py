@@ -12,10 +12,14 @@ it takes the contact point C (the obstacle surface point nearest the robot's cen
   (one period then braking along the commanded arc stays clear of C by the margin), so the
   plant left the commanded arc (speed/turn ramps, physics);
 * otherwise the controller did not know where C was, and the pipeline stage that lost it is
-  named: ``projected`` (a point near C reached the stages but the inside projection moved it
-  out), ``erased`` (a return near C was stored in the memory and cleared by a later ray),
-  ``aged`` (stored and dropped by age or distance), ``read long`` (C's rays all returned
-  farther than C: range noise, nothing within ``TOL`` of C ever reached the controller).
+  named: ``projected`` (a point near C reached the stages, sensor or memory, but the inside
+  projection moved it out), ``erased`` (a return near C was stored in the memory and cleared
+  by a later ray), ``replaced`` (a newer return in its memory cell took its place), ``aged``
+  (dropped by age or distance), ``read long`` (C's rays all returned farther than C: range
+  noise, nothing within ``TOL`` of C ever reached the controller).
+
+The checks run in that order: a contact is ``projected`` when a point near C was there and
+moved, whatever happened to other points before.
 
 Usage (from the repository root, so that this tree's mobo is imported)::
 
@@ -86,7 +90,7 @@ def _step_hook(self, obs):  # noqa: ANN001, ANN202
     return cmd
 
 
-def _update_hook(self, t, sensor_pose, angles, ranges):  # noqa: ANN001, ANN202
+def _update_hook(self, t, sensor_pose, angles, ranges, store=None):  # noqa: ANN001, ANN202
     REC.memory = self
     xy, ts = self.world_points, self._t.copy()
     sx, sy, sth = sensor_pose
@@ -102,11 +106,12 @@ def _update_hook(self, t, sensor_pose, angles, ranges):  # noqa: ANN001, ANN202
         along = rel[:, :1] * np.cos(a) + rel[:, 1:] * np.sin(a)
         across = np.abs(-rel[:, :1] * np.sin(a) + rel[:, 1:] * np.cos(a))
         beyond = np.where(np.isfinite(r), r, np.inf)[None, :]
-        free = (along > 0) & (across <= self.clear_width) & (beyond >= along + self.clear_margin)
-        free &= np.isfinite(beyond) | (along + self.clear_margin <= self.max_range)
+        margin = self.clearance_margin(along)
+        free = (along > 0) & (across <= self.clear_width) & (beyond >= along + margin)
+        free &= np.isfinite(beyond) | (along + margin <= self.max_range)
         gone["erased"] = xy[free.any(axis=1)]
         xy = xy[~free.any(axis=1)]
-    _update(self, t, sensor_pose, angles, ranges)
+    _update(self, t, sensor_pose, angles, ranges, store)
     now = self.world_points
     if xy.shape[0]:
         kept = np.array([bool(np.all(np.isclose(now, p), axis=1).any()) for p in xy]) \

@@ -135,7 +135,9 @@ def test_returns_inside_the_ring_are_not_stored_but_still_projected() -> None:
     pose = (0.0, 0.0, 0.0)
     out = run_stages(stages, Perception(0.0, pose, pose, pts, (1.0, 0.0), angles, ranges, 2))
     assert math.isclose(float(np.hypot(*out.points[0])), SPEC.radius + INSIDE_MARGIN)
-    mem = stages[1].memory
+    stage = stages[1]
+    assert isinstance(stage, ObstacleMemoryStage)
+    mem = stage.memory
     np.testing.assert_allclose(mem.world_points, pts[1:], atol=1e-12)
 
 

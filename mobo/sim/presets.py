@@ -222,7 +222,7 @@ _MEMORY = {"duration": 3.0, "cell": 0.03, "max_points": 300, "max_range": 0.6,
            "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10,
            "clear_sigmas": 2.0}
 #: The cylinder's memory: its body is the controller's disc (the snake is seen through its head).
-_CYLINDER_MEMORY = {**_MEMORY, "body_slack": 0.002}
+_CYLINDER_MEMORY = {**_MEMORY, "body_slack": 0.002, "duration": 1.5}
 _MEMORY_NOTES = {
     "use_memory": "on (issue 12): a 120 deg fan of 15 rays sees a wall only while it is in "
         "front; most suite contacts were beside or behind the sensor fan",
@@ -259,6 +259,9 @@ _BODY_NOTE = {
         "(the robot occupies that space; a touching obstacle penetrates well under 1 mm). "
         "Noisy short readings inside the braking distance were stored, the robot braked onto "
         "them and then stood still for the memory's 3 s (solvers/classify_contacts.py)",
+    "memory.duration": "1.5 s on the cylinder: with the noise-aware clearing a spurious short "
+        "return stays until it ages; 3 s stalled the weighted method (45 % success on the "
+        "first 20 of training_worlds(40, 0), 55 % with 1.5 s, no contact with either)",
 }
 
 _CYLINDER = {
