@@ -250,8 +250,9 @@ _MEMORY_NOTES = {
         "margin: with 2 mm (so that the filter's recovery handles them) the robot stalled "
         "beside walls 4-6 cm away (weighted: 0 of 24 suite runs reached the goal with a "
         "receding recovery; 3 of 3 spot checks stuck with the clearance-keeping one). The "
-        "projection hides real obstacles nearer than 1.5 cm: the robot can creep into a wall "
-        "whose readings all show 1.5 cm (the remaining static contacts, 0.01-0.25 mm deep)",
+        "projection moves fresh readings only: remembered points stay where they were seen "
+        "(projecting them too let the robot creep into walls that read 1.5 cm however close "
+        "they were: 11 of 23 static contacts on 40 training worlds, docs/results.md)",
 }
 
 _BODY_NOTE = {
