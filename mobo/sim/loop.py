@@ -12,7 +12,8 @@ preset (:mod:`mobo.sim.presets`); the outcome rules are :mod:`mobo.sim.terminati
 1. the sensor is read at ``plant.sensor_pose()`` into the frame ``plant.pose()`` (a
    :class:`~mobo.sim.stages.Perception`; the raw scan too when a stage needs it);
 2. the observation stages run in order (:func:`build_stages`: obstacle memory, scan-map
-   update, inside-body projection, guide waypoint, decimation);
+   update, inside-body projection, guide waypoint, decimation; with a memory the projection
+   runs before it, on the fresh readings only);
 3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega))``, then
    ``plant.apply(cmd.v, cmd.omega)``;
 4. ``substeps`` physics substeps of ``T / substeps`` (<= 1/200 s): ``plant.substep(dt)``,

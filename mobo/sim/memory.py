@@ -18,7 +18,9 @@ dropped, and a stored point is forgotten when a current ray passes within ``clea
 of it and returns beyond it by at least ``clear_margin`` and ``clear_sigmas`` standard
 deviations of the sensor's range noise at the point's range (``noise``): the space is seen
 to be free (a moved obstacle or a noisy return), and a noisy long reading of a real wall
-does not erase it (docs/results.md, "Remaining static contacts"). Everything is
+does not erase it (docs/results.md, "Remaining static contacts"). ``update(..., store=mask)``
+stores only some returns (every ray still clears), and :meth:`ObstacleMemory.forget_within`
+forgets what lies in a disc (the closed loop: the robot's body). Everything is
 deterministic: no random numbers, and the order of the points depends only on the sequence
 of updates.
 """
