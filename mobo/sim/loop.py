@@ -481,7 +481,8 @@ def _options(lp: _Loop) -> dict[str, Any]:
         "inside_margin": s["inside_margin"], "voxel": s["voxel"], "guide": guide,
         "memory": (None if mem is None else
                    {k: getattr(mem, k) for k in ("duration", "cell", "max_points", "max_range",
-                                                 "keep_radius", "clear_width", "clear_margin")}),
+                                                 "keep_radius", "clear_width", "clear_margin",
+                                                 "clear_sigmas", "body_slack")}),
         "behaviours": [str(b.key()) for b in getattr(lp.ctrl, "behaviours", [])],
         "preset": lp.preset.name, "preset_hash": lp.preset.digest(),
     }
