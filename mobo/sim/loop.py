@@ -12,7 +12,8 @@ preset (:mod:`mobo.sim.presets`); the outcome rules are :mod:`mobo.sim.terminati
 1. the sensor is read at ``plant.sensor_pose()`` into the frame ``plant.pose()`` (a
    :class:`~mobo.sim.stages.Perception`; the raw scan too when a stage needs it);
 2. the observation stages run in order (:func:`build_stages`: obstacle memory, scan-map
-   update, inside-body projection, guide waypoint, decimation);
+   update, inside-body projection, guide waypoint, decimation; with a memory the projection
+   runs before it, on the fresh readings only);
 3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega))``, then
    ``plant.apply(cmd.v, cmd.omega)``;
 4. ``substeps`` physics substeps of ``T / substeps`` (<= 1/200 s): ``plant.substep(dt)``,
@@ -192,7 +193,11 @@ def build_stages(preset: Preset, radius: float,
 
     Obstacle memory, the guide's map update (a guide with ``update(t, sensor_pose, angles,
     ranges)``), inside-body projection to ``radius + inside_margin``, the guide's waypoint,
-    decimation with cell ``voxel``. Stages whose setting is off are left out.
+    decimation with cell ``voxel``. Stages whose setting is off are left out. With a memory
+    the projection comes before it and moves the fresh readings only; the memory stores no
+    return inside the projection's ring and forgets what lies inside the disc (with the
+    memory's ``body_slack``; :class:`~mobo.sim.stages.ObstacleMemoryStage`): remembered
+    points stay where they were seen (docs/results.md, "Remaining static contacts").
 
     Args:
         preset: the preset (for the record; the numbers are the other arguments).
@@ -206,10 +211,16 @@ def build_stages(preset: Preset, radius: float,
     del preset
     stages: list[Stage] = []
     if memory is not None:
-        stages.append(ObstacleMemoryStage(memory))
-    if isinstance(guide, ScanMapper):
+        if isinstance(guide, ScanMapper):
+            stages.append(MapUpdate(guide))
+        ring = None
+        if inside_margin is not None:
+            ring = radius + inside_margin
+            stages.append(InsideProjection(ring))
+        stages.append(ObstacleMemoryStage(memory, ring, radius))
+    elif isinstance(guide, ScanMapper):
         stages.append(MapUpdate(guide))
-    if inside_margin is not None:
+    if inside_margin is not None and memory is None:
         stages.append(InsideProjection(radius + inside_margin))
     if guide is not None:
         stages.append(GuideWaypoint(guide))
@@ -350,6 +361,8 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
         mem = make_memory(kw["memory"], pre)
     if mem is not None:
         _check_scan(sensor, scn.sensor.kind, "memory")
+        if mem.noise is None:  # noise-aware clearing (ObstacleMemory.clear_sigmas)
+            mem.noise = getattr(sensor, "sigma_at", None)
     gd = make_guide(guide, world.obstacles_outline(0.0), scn.start[:2], scn.goal, spec.radius,
                     scn.plant, pre)
     if isinstance(gd, ScanMapper):
@@ -485,7 +498,8 @@ def _options(lp: _Loop) -> dict[str, Any]:
         "inside_margin": s["inside_margin"], "voxel": s["voxel"], "guide": guide,
         "memory": (None if mem is None else
                    {k: getattr(mem, k) for k in ("duration", "cell", "max_points", "max_range",
-                                                 "keep_radius", "clear_width", "clear_margin")}),
+                                                 "keep_radius", "clear_width", "clear_margin",
+                                                 "clear_sigmas", "body_slack")}),
         "behaviours": [str(b.key()) for b in getattr(lp.ctrl, "behaviours", [])],
         "preset": lp.preset.name, "preset_hash": lp.preset.digest(),
     }

@@ -15,14 +15,20 @@ once it has left the field of view (docs/metrics.md, "Closed-loop settings")::
 Only returns nearer than ``max_range`` are stored (the infrared noise grows outside its
 effective band, docs/plants.md), points farther than ``keep_radius`` from the sensor are
 dropped, and a stored point is forgotten when a current ray passes within ``clear_width``
-of it and returns at least ``clear_margin`` beyond it (the space is seen to be free: a
-moved obstacle or a noisy return). Everything is deterministic: no random numbers, and
-the order of the points depends only on the sequence of updates.
+of it and returns beyond it by at least ``clear_margin`` and ``clear_sigmas`` standard
+deviations of the sensor's range noise at the point's range (``noise``): the space is seen
+to be free (a moved obstacle or a noisy return), and a noisy long reading of a real wall
+does not erase it (docs/results.md, "Remaining static contacts"). ``update(..., store=mask)``
+stores only some returns (every ray still clears), and :meth:`ObstacleMemory.forget_within`
+forgets what lies in a disc (the closed loop: the robot's body). Everything is
+deterministic: no random numbers, and the order of the points depends only on the sequence
+of updates.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +53,19 @@ class ObstacleMemory:
             can clear it [m] (>= 0; 0 disables clearing).
         clear_margin: the ray must return (or see nothing) at least this far beyond
             the point [m] (>= 0).
+        clear_sigmas: and at least this many noise standard deviations beyond it (>= 0;
+            0, or no ``noise``, leaves ``clear_margin`` alone): with the infrared sensor's
+            sigma of 10 cm at 8 cm range a fixed 10 cm margin lets one noisy long reading in
+            six erase a real wall point beside the robot; with 2 sigmas one in 44.
+        body_slack: with a robot radius given to :meth:`forget_within` callers (the
+            closed loop's :class:`~mobo.sim.stages.ObstacleMemoryStage`), stored points
+            deeper than this [m] inside the robot's disc are forgotten: the robot occupies
+            that space, so they were range noise (a touching obstacle penetrates well under
+            a millimetre). ``None``: never (a plant whose body is not the controller's disc,
+            e.g. the snake seen through its head).
+        noise: range noise standard deviation [m] of the sensor at a true range [m]
+            (array in, array out; e.g. :meth:`~mobo.sim.sensors.InfraredSensor.sigma_at`),
+            or ``None`` (the closed loop sets the sensor's when it has one).
 
     Raises:
         ConfigError: a parameter out of range (the error names it).
@@ -60,6 +79,9 @@ class ObstacleMemory:
     keep_radius: float = 1.2
     clear_width: float = 0.02
     clear_margin: float = 0.10
+    clear_sigmas: float = 0.0
+    body_slack: float | None = None
+    noise: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _xy: np.ndarray = field(init=False, repr=False)
     _t: np.ndarray = field(init=False, repr=False)
     _now: float = field(init=False, repr=False, default=-math.inf)
@@ -67,7 +89,7 @@ class ObstacleMemory:
     def __post_init__(self) -> None:
         for name, strict in (("duration", True), ("cell", True), ("max_range", True),
                              ("keep_radius", True), ("clear_width", False),
-                             ("clear_margin", False)):
+                             ("clear_margin", False), ("clear_sigmas", False)):
             x = getattr(self, name)
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
                     or x < 0 or (strict and x == 0):
@@ -80,6 +102,13 @@ class ObstacleMemory:
             raise ConfigError("memory.max_points", f"must be an integer >= 1, got "
                                                    f"{self.max_points!r}")
         self.max_points = int(self.max_points)
+        if self.body_slack is not None:
+            b = self.body_slack
+            if isinstance(b, bool) or not isinstance(b, int | float) or not math.isfinite(b) \
+                    or b < 0:
+                raise ConfigError("memory.body_slack", f"must be None or a finite number >= 0, "
+                                                       f"got {b!r}")
+            self.body_slack = float(b)
         self.reset()
 
     def reset(self) -> None:
@@ -98,7 +127,7 @@ class ObstacleMemory:
         return self._xy.copy()
 
     def update(self, t: float, sensor_pose: Pose, angles: np.ndarray,
-               ranges: np.ndarray) -> None:
+               ranges: np.ndarray, store: np.ndarray | None = None) -> None:
         """Add one scan taken at time ``t`` [s] from ``sensor_pose`` (world frame).
 
         Args:
@@ -106,9 +135,11 @@ class ObstacleMemory:
             sensor_pose: sensor (x [m], y [m], heading [rad]) in the world frame.
             angles: (n,) ray angles relative to the sensor heading [rad].
             ranges: (n,) measured ranges [m]; ``inf`` (or nan) for no return.
+            store: (n,) which returns may be stored (default all); every ray clears.
 
         Raises:
-            ConfigError: time going backwards or mismatched ``angles`` / ``ranges``.
+            ConfigError: time going backwards or mismatched ``angles`` / ``ranges`` /
+                ``store``.
 
         """
         t = float(t)
@@ -126,21 +157,17 @@ class ObstacleMemory:
             keep = (ts >= t - self.duration - 1e-9) & (
                 np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) <= self.keep_radius)
             xy, ts = xy[keep], ts[keep]
-        # free-space clearing by the current rays
         if ts.size and self.clear_width > 0 and a.size:
-            rel = to_frame(xy, (sx, sy, sth))  # x along the sensor heading
-            ca, sa = np.cos(a), np.sin(a)
-            along = rel[:, :1] * ca + rel[:, 1:] * sa  # (M, n)
-            across = np.abs(-rel[:, :1] * sa + rel[:, 1:] * ca)
-            beyond = np.where(np.isfinite(r), r, np.inf)[None, :]
-            seen_free = (along > 0) & (across <= self.clear_width) & (
-                beyond >= along + self.clear_margin)
-            # a ray with no return only proves free space up to the stored range limit
-            seen_free &= np.isfinite(beyond) | (along + self.clear_margin <= self.max_range)
-            keep = ~seen_free.any(axis=1)
+            keep = ~self._seen_free(xy, (sx, sy, sth), a, r)
             xy, ts = xy[keep], ts[keep]
         # new returns
         hit = np.isfinite(r) & (r <= self.max_range)
+        if store is not None:
+            mask = np.asarray(store, bool).reshape(-1)
+            if mask.shape != r.shape:
+                raise ConfigError("store", f"need one flag per range, got {mask.shape} for "
+                                           f"{r.shape}")
+            hit &= mask
         if hit.any():
             ang = sth + a[hit]
             new = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
@@ -157,6 +184,43 @@ class ObstacleMemory:
                 order.sort()
                 xy, ts = xy[order], ts[order]
         self._xy, self._t = xy, ts
+
+    def forget_within(self, x: float, y: float, radius: float) -> None:
+        """Forget the stored points within ``radius`` [m] of (x, y) [m] (world frame).
+
+        The closed loop calls it with the robot's body (less a slack): space the robot
+        occupies is free, so a point stored there was range noise.
+        """
+        if self._t.size:
+            keep = np.hypot(self._xy[:, 0] - x, self._xy[:, 1] - y) >= radius
+            self._xy, self._t = self._xy[keep], self._t[keep]
+
+    def clearance_margin(self, along: np.ndarray) -> np.ndarray:
+        """How far [m] beyond a stored point at range ``along`` [m] a ray must return to clear it.
+
+        ``max(clear_margin, clear_sigmas * noise(along))``: a real obstacle at the point
+        returns that far beyond it with probability ``Phi(-clear_sigmas)`` at most.
+        """
+        along = np.asarray(along, float)
+        margin = np.full(along.shape, self.clear_margin)
+        if self.noise is None or self.clear_sigmas <= 0:
+            return margin
+        sigma = np.asarray(self.noise(np.maximum(along, 0.0)), float)
+        return np.maximum(margin, self.clear_sigmas * sigma)
+
+    def _seen_free(self, xy: np.ndarray, sensor_pose: Pose, a: np.ndarray,
+                   r: np.ndarray) -> np.ndarray:
+        """Stored points (M,) a current ray shows to be free space (:meth:`clearance_margin`)."""
+        rel = to_frame(xy, sensor_pose)  # x along the sensor heading
+        ca, sa = np.cos(a), np.sin(a)
+        along = rel[:, :1] * ca + rel[:, 1:] * sa  # (M, n)
+        across = np.abs(-rel[:, :1] * sa + rel[:, 1:] * ca)
+        beyond = np.where(np.isfinite(r), r, np.inf)[None, :]
+        margin = self.clearance_margin(along)
+        seen_free = (along > 0) & (across <= self.clear_width) & (beyond >= along + margin)
+        # a ray with no return only proves free space up to the stored range limit
+        seen_free &= np.isfinite(beyond) | (along + margin <= self.max_range)
+        return np.asarray(seen_free.any(axis=1))
 
     def points(self, frame_pose: Pose, before: float | None = None) -> np.ndarray:
         """Stored points (M, 2) [m] in the frame of ``frame_pose`` (x forward, y left).

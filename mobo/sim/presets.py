@@ -221,7 +221,10 @@ _CONTROLLER = {"safety_margin": 0.01}
 INSIDE_MARGIN = 0.015
 #: The closed loop's obstacle memory (issue 12): on in the suite's presets.
 _MEMORY = {"duration": 3.0, "cell": 0.03, "max_points": 300, "max_range": 0.6,
-           "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10}
+           "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10,
+           "clear_sigmas": 2.0}
+#: The cylinder's memory: its body is the controller's disc (the snake is seen through its head).
+_CYLINDER_MEMORY = {**_MEMORY, "body_slack": 0.002, "duration": 1.5}
 _MEMORY_NOTES = {
     "use_memory": "on (issue 12): a 120 deg fan of 15 rays sees a wall only while it is in "
         "front; most suite contacts were beside or behind the sensor fan",
@@ -235,6 +238,10 @@ _MEMORY_NOTES = {
     "memory.clear_width": "1 cm: only a ray passing (almost) through a stored point erases "
         "it, so a thin post touched once by a ray stays when the next rays pass beside it",
     "memory.clear_margin": "10 cm: the ray must return at least this far beyond the point",
+    "memory.clear_sigmas": "2 sigmas of the sensor's range noise at the point's range "
+        "(infrared: 10 cm at 8 cm, 5.6 cm in its band): with the fixed 10 cm alone one noisy "
+        "long reading in six erased a real wall point beside the robot (12 of the 23 "
+        "static contacts of 40 training worlds x 4 methods, solvers/classify_contacts.py)",
     "controller.safety_margin": "derived: mobo.control.defaults.safety_margin (a_max T^2/2 "
         "+ 5 mm, whole cm up: 0.01 m for the cylinder and the snake). "
         "1 cm (issue 12): with the bare radius the safety filter's "
@@ -250,8 +257,19 @@ _MEMORY_NOTES = {
         "margin: with 2 mm (so that the filter's recovery handles them) the robot stalled "
         "beside walls 4-6 cm away (weighted: 0 of 24 suite runs reached the goal with a "
         "receding recovery; 3 of 3 spot checks stuck with the clearance-keeping one). The "
-        "projection hides real obstacles nearer than 1.5 cm: the robot can creep into a wall "
-        "whose readings all show 1.5 cm (the remaining static contacts, 0.01-0.25 mm deep)",
+        "projection moves fresh readings only: remembered points stay where they were seen "
+        "(projecting them too let the robot creep into walls that read 1.5 cm however close "
+        "they were: 11 of 23 static contacts on 40 training worlds, docs/results.md)",
+}
+
+_BODY_NOTE = {
+    "memory.body_slack": "2 mm: a remembered point deeper inside the disc was range noise "
+        "(the robot occupies that space; a touching obstacle penetrates well under 1 mm). "
+        "Noisy short readings inside the braking distance were stored, the robot braked onto "
+        "them and then stood still for the memory's 3 s (solvers/classify_contacts.py)",
+    "memory.duration": "1.5 s on the cylinder: with the noise-aware clearing a spurious short "
+        "return stays until it ages; 3 s stalled the weighted method (45 % success on the "
+        "first 20 of training_worlds(40, 0), 55 % with 1.5 s, no contact with either)",
 }
 
 _CYLINDER = {
@@ -265,8 +283,9 @@ CYLINDER = register(Preset(
     description="the paper's reactive controller on the cylinder robot (Table 1)",
     behaviours=_CYLINDER,
     method_options={"hierarchical": {"tolerance": 0.01}, **_PEERS},
-    memory=_MEMORY, use_memory=True, controller=_CONTROLLER, inside_margin=INSIDE_MARGIN,
-    notes={**_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES,
+    memory=_CYLINDER_MEMORY, use_memory=True, controller=_CONTROLLER,
+    inside_margin=INSIDE_MARGIN,
+    notes={**_LOOP_NOTES, **_PEER_NOTES, **_MEMORY_NOTES, **_BODY_NOTE,
            "behaviours.heading.horizon": "derived: mobo.control.defaults.heading_horizon "
                "(20 deg at omega_max 1.5 rad/s = 0.23 s, 5 periods = 0.25 s). 0.25 s: a "
                "short heading horizon turns the robot toward the goal bearing without "
@@ -281,7 +300,8 @@ CYLINDER_GUIDED = register(Preset(
     behaviours={**_CYLINDER,
                 "heading": {"horizon": 0.25, "beta": math.radians(60.0), "aspiration": 0.9}},
     method_options={"hierarchical": {"tolerance": 0.01}, **_PEERS},
-    memory=_MEMORY, use_memory=True, controller=_CONTROLLER, inside_margin=INSIDE_MARGIN,
+    memory=_CYLINDER_MEMORY, use_memory=True, controller=_CONTROLLER,
+    inside_margin=INSIDE_MARGIN,
     notes={**CYLINDER.notes,
            "behaviours.heading.beta": "the guide's waypoint is a metre ahead on the path: "
                "with the reactive 59 deg band the robot turns past it and orbits; beta 60 deg "

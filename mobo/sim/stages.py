@@ -38,8 +38,8 @@ from mobo.types import Pose
 
 __all__ = [
     "Decimation", "GuideWaypoint", "InsideProjection", "KnownMapGuide", "MapUpdate",
-    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage", "WaypointGuide", "decimate",
-    "project_inside", "run_stages",
+    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage",
+    "WaypointGuide", "decimate", "project_inside", "ring_exit", "run_stages",
 ]
 
 
@@ -147,6 +147,25 @@ class InsideProjection:
         return dataclasses.replace(p, points=project_inside(p.points, self.distance))
 
 
+def ring_exit(angles: np.ndarray, sensor_pose: Pose, centre: Pose,
+              distance: float) -> np.ndarray:
+    """Range (B,) [m] at which each ray leaves the disc of radius ``distance`` around ``centre``.
+
+    A ray from the sensor (``sensor_pose``, world frame; ``angles`` relative to its heading)
+    with direction ``d`` leaves it at ``-b + sqrt(b^2 - (|s - c|^2 - distance^2))``,
+    ``b = d . (s - c)``; 0 for a sensor outside the disc. A return shorter than this lies
+    inside the inside projection's ring (:class:`InsideProjection`).
+    """
+    a = np.asarray(angles, float).reshape(-1)
+    sx, sy, sth = (float(q) for q in sensor_pose)
+    ox, oy = sx - float(centre[0]), sy - float(centre[1])
+    c0 = ox * ox + oy * oy - distance * distance
+    if c0 >= 0.0:
+        return np.zeros(a.shape)
+    b = np.cos(sth + a) * ox + np.sin(sth + a) * oy
+    return np.asarray(-b + np.sqrt(b * b - c0))
+
+
 def decimate(points: Any, cell: float) -> np.ndarray:
     """Keep the nearest point of each ``cell`` x ``cell`` square [m] (a voxel filter).
 
@@ -183,17 +202,37 @@ class ObstacleMemoryStage:
     """Add the remembered returns of an :class:`~mobo.sim.memory.ObstacleMemory`.
 
     The scan is stored (world frame) and the returns of earlier scans still remembered are
-    appended in the current robot frame.
+    appended in the current robot frame. Remembered points are never projected: a point
+    stays where it was seen, so the robot cannot creep toward it period after period.
+
+    Args:
+        memory: the memory.
+        ring: returns within this distance [m] of the reference point are not stored (the
+            inside projection's ring, radius + ``inside_margin``: there the infrared range
+            noise, ~10 cm, is larger than the distance; the fresh reading is projected, its
+            ray still clears). ``None``: store every return.
+        radius: the robot's disc [m]: stored points deeper inside it than the memory's
+            ``body_slack`` are forgotten (the robot occupies that space, so they were
+            noise). ``None`` (or no ``body_slack``): keep them.
     """
 
     memory: ObstacleMemory
+    ring: float | None = None
+    radius: float | None = None
     needs_scan: ClassVar[bool] = True
     part: ClassVar[str] = "sensor"
 
     def __call__(self, p: Perception) -> Perception:
         """Remember the scan of ``p`` and append the older returns to its points."""
         angles, ranges = p.scan()
-        self.memory.update(p.t, p.sensor_pose, angles, ranges)
+        store = None
+        if self.ring is not None:
+            store = ~(np.asarray(ranges, float) < ring_exit(angles, p.sensor_pose, p.pose,
+                                                              self.ring))
+        self.memory.update(p.t, p.sensor_pose, angles, ranges, store)
+        slack = self.memory.body_slack
+        if self.radius is not None and slack is not None:
+            self.memory.forget_within(p.pose[0], p.pose[1], self.radius - slack)
         old = self.memory.points(p.pose, before=p.t)
         if not old.shape[0]:
             return p
