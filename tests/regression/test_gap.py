@@ -8,6 +8,7 @@ import pytest
 
 from mobo import Controller, Observation
 from mobo.control.backends.base import exact_select
+from mobo.control.behaviours import default_behaviours
 from mobo.control.window import Window
 from tests.conftest import METHOD_NAMES, ROBOT
 
@@ -16,7 +17,11 @@ CYCLES = json.loads((Path(__file__).parent / "cycles.json").read_text())
 
 def gaps(method: str, solver: str = "ipopt", reference=(61, 91)) -> np.ndarray:
     """Gap of the command's exact objective to a dense grid's optimum, per cycle."""
-    ctrl = Controller(ROBOT, method=method, solver=solver)
+    # the paper's problem (its behaviours, L 0.8 m, bare radius, no inside projection), not
+    # the settings Controller derives from the robot: the recorded cycles' bar is set for it
+    ctrl = Controller(ROBOT, method=method, solver=solver, behaviours=default_behaviours(),
+                      method_options={}, sensing_range=0.8, safety_margin=0.0,
+                      inside_margin=None)
     out = []
     for c in CYCLES:
         obs = Observation(points=np.array(c["points"], float).reshape(-1, 2), goal=c["goal"],
