@@ -39,6 +39,7 @@ class Status(StrEnum):
     LATE = "late"
     FAULTED = "faulted"
     FAILED = "failed"
+    RECOVERING = "recovering"
 
 
 #: Statuses a command can carry, in documentation order.
@@ -166,7 +167,7 @@ class RobotSpec:
 
     Args:
         radius: disc radius [m].
-        v_max: largest forward speed [m/s] (speeds are in [0, v_max]).
+        v_max: largest forward speed [m/s] (speeds are in [v_min, v_max]).
         omega_max: largest turn rate magnitude [rad/s].
         accel_max: linear acceleration limit [m/s^2] (dynamic window).
         alpha_max: angular acceleration limit [rad/s^2] (dynamic window).
@@ -182,6 +183,12 @@ class RobotSpec:
             ahead along the previous command (points and goal are re-expressed in that
             frame, a Smith-predictor-style compensation, docs/formulation.md section 6);
             0 (default) plans from the current pose.
+        v_min: most negative speed [m/s] (<= 0): the robot can back up at up to ``-v_min``.
+            0 (default) is a forward-only robot (every command has ``v >= 0``). With
+            ``v_min < 0`` the dynamic window spans [v_min, v_max] and a backward command is
+            admissible only along the path the robot came (its odometry trail: what is
+            behind a forward-looking sensor is known free only where the robot has been;
+            docs/formulation.md, "Reversing"); the turn limit applies to ``|v|``.
 
     """
 
@@ -194,6 +201,7 @@ class RobotSpec:
     brake_max: float | None = None
     min_turn_radius: float | None = None
     dead_time: float = 0.0
+    v_min: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
@@ -205,12 +213,25 @@ class RobotSpec:
             object.__setattr__(self, "min_turn_radius", r if r > 0 else None)
         object.__setattr__(self, "dead_time", positive("dead_time", self.dead_time,
                                                         allow_zero=True))
+        v_min = number("v_min", self.v_min)
+        if v_min > 0:
+            raise ConfigError("v_min", f"must be <= 0 (the fastest backward speed, as a "
+                              f"negative number), got {self.v_min!r}")
+        object.__setattr__(self, "v_min", v_min if v_min < 0 else 0.0)
 
     def turn_limit(self, v: float) -> float:
-        """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``v / min_turn_radius`` if smaller."""
+        """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``|v| / min_turn_radius`` if smaller.
+
+        Backing up (``v < 0``) follows the same turn radius as going forward.
+        """
         if self.min_turn_radius is None:
             return self.omega_max
-        return min(self.omega_max, max(0.0, v) / self.min_turn_radius)
+        return min(self.omega_max, (-v if v < 0 else max(0.0, v)) / self.min_turn_radius)
+
+    @property
+    def reverses(self) -> bool:
+        """Whether the robot can back up (``v_min < 0``)."""
+        return self.v_min < 0
 
     @property
     def a_brake(self) -> float:
@@ -274,7 +295,8 @@ class Command:
     """The controller's decision for one cycle.
 
     Attributes:
-        v: commanded forward speed [m/s], always finite and in [0, v_max].
+        v: commanded speed [m/s], always finite and in [v_min, v_max] (``v < 0`` backs up,
+            only for a robot whose spec allows it).
         omega: commanded turn rate [rad/s], always finite and in [-omega_max, omega_max].
         weights: realised weight of each behaviour (name -> weight).
         scores: exact behaviour values of the chosen command (name -> [0, 1]).

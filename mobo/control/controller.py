@@ -26,6 +26,7 @@ from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
+from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
@@ -109,7 +110,9 @@ def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
     (:func:`mobo.control.geometry.arc_pose`); what it will see from there is what a command
     issued now acts on when the plant lags by ``dead_time``.
     """
-    x, y, th = (float(a) for a in arc_pose(max(float(v), 0.0), float(omega), dead_time))
+    v = float(v)
+    x, y, th = (float(a) for a in arc_pose(v if v < 0 else max(v, 0.0), float(omega),
+                                           dead_time))
     c, s = math.cos(th), math.sin(th)
     p = np.asarray(points, float).reshape(-1, 2)
     dx, dy = p[:, 0] - x, p[:, 1] - y
@@ -166,6 +169,12 @@ class Controller:
         method_options: keyword arguments of the method (e.g. ``tolerance`` for
             ``hierarchical``, ``satisfice`` for ``iwgp``).
         solver_options: options passed through to the back end (e.g. IPOPT options).
+        recovery: for a robot that can back up (``robot.v_min < 0``): the
+            :class:`~mobo.control.recovery.RecoverySettings` of backing out when blocked or
+            stuck (default ``RecoverySettings()``; a dict of its fields is accepted). The
+            controller then keeps the robot's odometry trail (integrated from the observed
+            v, omega each step): backward commands are admissible only along it
+            (docs/formulation.md, "Reversing"). Ignored for a forward-only robot.
 
     Raises:
         UnknownNameError: an unknown method or solver name (with "did you mean").
@@ -195,6 +204,7 @@ class Controller:
         horizon: int = 1,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
+        recovery: RecoverySettings | dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
@@ -232,6 +242,8 @@ class Controller:
         self._pending: Future[BackendResult] | None = None
         self._grid_time = 0.002  # running estimates used to respect the budget [s]
         self._round_time = 0.0002
+        #: the back-out state and odometry trail (``None`` for a forward-only robot)
+        self.recovery = _make_recovery(recovery, robot)
         self.reset()
 
     @property
@@ -257,6 +269,8 @@ class Controller:
             self._planner.reset()
         if self.faults is not None:
             self.faults.reset()
+        if self.recovery is not None:
+            self.recovery.reset()
         for engine in self._engines.values():
             engine.backend.reset()
 
@@ -287,11 +301,16 @@ class Controller:
         pts, dropped = as_points(obs.points)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
+        corridor = None if self.recovery is None else self.recovery.observe(v, omega)
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
+            if corridor is not None and corridor.segments.shape[0]:
+                trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
+                                         self._prev[0], self._prev[1], self.robot.dead_time)
+                corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         s = Situation(pts, goal, v, omega, self._prev[0], self._prev[1],
-                      self.geometry_spec, self.sensing_range, self.safety_margin)
+                      self.geometry_spec, self.sensing_range, self.safety_margin, corridor)
         return s, dropped
 
     def _window(self, s: Situation) -> Window:
@@ -325,7 +344,8 @@ class Controller:
         where the robot can), then the turn rate closest to :meth:`_freest_turn`; if nothing is
         safe, the command with the most free arc beyond its stopping distance.
         """
-        v, w, _ = self.safety.brake(s.points, window, self._freest_turn(s, window))
+        v, w, _ = self.safety.brake(s.points, window, self._freest_turn(s, window),
+                                    corridor=s.corridor)
         return v, w
 
     def _guard(self, s: Situation, v: float, w: float, status: Status, diag: dict[str, Any],
@@ -349,9 +369,10 @@ class Controller:
         if bool(self.safety.admissible(c)[0]):
             diag["safety"] = "passed"
             return c, status
-        bv, bw, ok = self.safety.brake(s.points, window, self._freest_turn(s, window))
+        bv, bw, ok = self.safety.brake(s.points, window, self._freest_turn(s, window),
+                                       corridor=s.corridor)
         diag.update(safety="braked", rejected=(vc, wc), brake_safe=ok)
-        keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED)
+        keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED, Status.RECOVERING)
         return Candidates([bv], [bw], s), (status if keep else Status.BLOCKED)
 
     def step(self, obs: Observation) -> Command:
@@ -391,6 +412,10 @@ class Controller:
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
             return self._finish(engine, s, v, w, Status.ARRIVED, t0, diag)
+        if self.recovery is not None and self.recovery.backing:
+            backed = self._back_out(engine, s, window, t0, diag)
+            if backed is not None:
+                return backed
         pv, pw = window.clip(*self._prev)
         kept = _kept_previous(engine.method, s, pv, pw)
         if kept is not None:
@@ -398,7 +423,7 @@ class Controller:
         # exact coarse grid: warm start, admissibility check and the NLP's safeguard
         vg, wg = window.grid(*self.warm_grid, (pv,), (pw,))
         i0, cands, scores, ok = exact_select(engine.method, s, vg, wg)
-        if i0 < 0 or not (ok & (cands.v > 0.0)).any():
+        if i0 < 0 or not (ok & (cands.v != 0.0)).any():
             # nothing admissible, or only standing and turning in place: stuck, not pushing
             v, w = self._blocked(s, window)
             return self._finish(engine, s, v, w, Status.BLOCKED, t0, diag)
@@ -410,6 +435,30 @@ class Controller:
                 return self._finish(engine, s, planned[0], planned[1], Status.OK, t0, diag)
             # no plan: fall through to the one-step decision
         return self._decide(engine, s, window, pool, deadline, t0, diag)
+
+    def _back_out(self, engine: Engine, s: Situation, window: Window, t0: float,
+                  diag: dict[str, Any]) -> Command | None:
+        """One period of backing out (:mod:`mobo.control.recovery`), or ``None`` to re-plan.
+
+        While the window still holds only forward speeds, the best braking command; then the
+        admissible backward command of a :attr:`SafetyFilter.shape` grid that follows the
+        trail best. Status ``recovering``; ``diag["recovery"]`` is the path backed [m].
+        """
+        rec = self.recovery
+        assert rec is not None and s.corridor is not None
+        diag["recovery"] = rec.backed
+        if window.v_lo >= 0.0:
+            v, w = self._blocked(s, window)
+            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
+        vg, wg = window.grid(*self.safety.shape)
+        c = Candidates(vg, wg, s)
+        j = rec.choose(c.v, c.omega, admissible(c), s.corridor)
+        if j < 0:
+            rec.give_up()
+            diag["recovery"] = "gave up: no admissible backward command"
+            return None
+        return self._finish(engine, s, float(c.v[j]), float(c.omega[j]), Status.RECOVERING,
+                            t0, diag)
 
     def _decide(self, engine: Engine, s: Situation, window: Window, pool: _Pool,
                 deadline: float | None, t0: float, diag: dict[str, Any]) -> Command:
@@ -591,6 +640,8 @@ class Controller:
         wmap = ({} if status == Status.FAULTED else
                 dict(zip(active, map(float, engine.method.weights(sc, s)), strict=True)))
         self._prev = (vc, wc)
+        if self.recovery is not None:
+            self.recovery.record(status)
         diag["free_distance"] = float(free)
         if self.faults is not None:
             diag.setdefault("alive", [names.index(n) for n in active])
@@ -601,6 +652,24 @@ class Controller:
         return Command(vc, wc, {n: wmap.get(n, 0.0) for n in names},
                        dict(zip(names, map(float, sc_all), strict=True)), status,
                        elapsed, diag)
+
+
+def _make_recovery(recovery: RecoverySettings | dict[str, Any] | None,
+                   robot: RobotSpec) -> Recovery | None:
+    """The controller's :class:`Recovery` for a robot that can back up, else ``None``."""
+    if not robot.reverses:
+        return None
+    if recovery is None:
+        recovery = RecoverySettings()
+    elif isinstance(recovery, dict):
+        try:
+            recovery = RecoverySettings(**recovery)
+        except TypeError as e:
+            raise ConfigError("recovery", f"{e} (fields of RecoverySettings)") from e
+    elif not isinstance(recovery, RecoverySettings):
+        raise ConfigError("recovery", f"must be RecoverySettings, a dict or None, got "
+                          f"{type(recovery).__name__}")
+    return Recovery(recovery, robot.period)
 
 
 def _check_window_center(window_center: str) -> str:

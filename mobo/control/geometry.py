@@ -25,6 +25,10 @@ First contact is at ``psi - h``. A point already inside the disc gives 0.
 Turning in place (v = 0, omega != 0) and standing still: the disc does not move,
 so it sweeps no new area; the value is the limit v -> 0+, which is ``max_range``
 (no contact) unless a point is already inside the disc (0).
+
+Backing up (v < 0) is the mirror image of going forward: the backward arc of (v, omega)
+through the points (x, y) is the forward arc of (-v, -omega) through (-x, y) (the same
+curvature omega / v), so the distance is exact too (docs/formulation.md, "Reversing").
 """
 
 from __future__ import annotations
@@ -123,7 +127,8 @@ def arc_distance(
     than 2r (the nearer wall point blocks the arc).
 
     Args:
-        v: forward speed(s) [m/s], >= 0; broadcasts with ``omega``.
+        v: speed(s) [m/s]; broadcasts with ``omega``. ``v < 0`` is the backward arc (the
+            path length travelled backwards, by mirroring: see the module docstring).
         omega: turn rate(s) [rad/s].
         points: obstacle points (M, 2) in the robot frame [m]; M may be 0.
         radius: disc radius r [m].
@@ -152,9 +157,26 @@ def arc_distance(
 
 def numpy_arc_distance(v: ArrayLike, omega: ArrayLike, points: ArrayLike, radius: float,
                        max_range: float) -> np.ndarray:
-    """The numpy implementation of :func:`arc_distance` (the reference of the C kernel)."""
+    """The numpy implementation of :func:`arc_distance` (the reference of the C kernel).
+
+    Backward commands (v < 0) are the forward arcs of (-v, -omega) through the mirrored
+    points (-x, y).
+    """
     pts = _as_points(points)
     v_arr, w_arr = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
+    back = v_arr < 0
+    if back.any():
+        out = np.empty(v_arr.shape)
+        out[~back] = _forward_arc_distance(v_arr[~back], w_arr[~back], pts, radius, max_range)
+        out[back] = _forward_arc_distance(-v_arr[back], -w_arr[back], pts * [-1.0, 1.0],
+                                          radius, max_range)
+        return out
+    return _forward_arc_distance(v_arr, w_arr, pts, radius, max_range)
+
+
+def _forward_arc_distance(v_arr: np.ndarray, w_arr: np.ndarray, pts: np.ndarray,
+                          radius: float, max_range: float) -> np.ndarray:
+    """:func:`numpy_arc_distance` for v >= 0 (same-shape ``v_arr``, ``w_arr``; pts (M, 2))."""
     shape = v_arr.shape
     if pts.shape[0]:
         # the arc is at least as long as the chord: farther points cannot be reached

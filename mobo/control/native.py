@@ -99,8 +99,10 @@ static int by_norm(const void *a, const void *b) {
 }
 
 /* out[i] = min over the M points of the arc distance of command (v[i], w[i]).
-   Turning in place / standing still (v <= 0) or an overflowing curvature: 0 if a point is
-   inside the disc, else L (the v -> 0+ limit). pts is (M, 2) row-major.
+   Turning in place / standing still (v = 0) or an overflowing curvature: 0 if a point is
+   inside the disc, else L (the v -> 0+ limit). Backing up (v < 0): the forward arc of
+   (-v, -w), the same curvature w / v, through the mirrored points (-x, y). pts is (M, 2)
+   row-major.
    Points are visited nearest first: the disc's centre is within path length s of the start,
    so a point P cannot be touched before s = |P| - r, and the scan stops once |P| - r is at
    least the smallest distance found (exact: skipped points cannot give less). */
@@ -123,14 +125,15 @@ int mobo_arc_distance(long K, const double *v, const double *w, long M, const do
     }
     qsort(s, (size_t)n, 3 * sizeof(double), by_norm);
     for (long i = 0; i < K; ++i) {
-        double k = v[i] > 0.0 ? w[i] / v[i] : INFINITY;
-        if (!(v[i] > 0.0) || !isfinite(k)) {
+        double k = v[i] > 0.0 || v[i] < 0.0 ? w[i] / v[i] : INFINITY;
+        if (!(v[i] > 0.0 || v[i] < 0.0) || !isfinite(k)) {
             out[i] = inside ? 0.0 : L;
             continue;
         }
+        double mirror = v[i] < 0.0 ? -1.0 : 1.0;
         double d = inside ? 0.0 : L;
         for (long m = 0; m < n && s[3 * m] < d; ++m) {
-            double e = point_arc(k, s[3 * m + 1], s[3 * m + 2], r2, L);
+            double e = point_arc(k, mirror * s[3 * m + 1], s[3 * m + 2], r2, L);
             if (e < d) d = e;
         }
         out[i] = d;

@@ -13,6 +13,13 @@ always safe; turning in place is safe for a disc and, for a polygon, when the ro
 period plus its braking at ``alpha_max`` stays short of the first contact
 (:meth:`~mobo.control.footprint.Footprint.turn_angle`).
 
+Backing up (``v < 0``, a spec with ``v_min < 0``): the stopping distance is that of ``|v|``
+along the backward arc (exact, :func:`mobo.control.geometry.arc_distance`), the turn limit
+``|omega| r_min <= |v|``, and the reference point must stay near the robot's own past path
+over the stopping path (:class:`mobo.control.trail.Corridor`: behind a forward-looking sensor
+only where the robot has been is known free). Polygon outlines are checked forward only: a
+backward command of a non-disc outline is never admissible.
+
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
 method and back end selects among those), :meth:`SafetyFilter.project` puts a command in the
 dynamic window with the turn limit applied inside it, and :meth:`SafetyFilter.brake` is the
@@ -37,6 +44,7 @@ from mobo.types import RobotSpec
 
 if TYPE_CHECKING:  # the window and the candidates are only read
     from mobo.control.situation import Candidates
+    from mobo.control.trail import Corridor
     from mobo.control.window import Window
 
 #: Default (nv, nw) of the window grid the braking command is searched on.
@@ -53,11 +61,13 @@ Mask = NDArray[np.bool_]
 
 
 def stopping_distance(v: Any, spec: RobotSpec) -> NDArray[np.float64]:
-    """Path length [m] of one period at ``v`` [m/s] then braking at ``spec.a_brake``.
+    """Path length [m] of one period at ``|v|`` [m/s] then braking at ``spec.a_brake``.
 
-    ``v T + v^2 / (2 a_brake)``: what a command must have free along its arc to be safe.
+    ``|v| T + v^2 / (2 a_brake)``: what a command must have free along its arc (backward for
+    ``v < 0``) to be safe.
     """
-    v = np.maximum(np.asarray(v, float), 0.0)
+    v = np.asarray(v, float)
+    v = np.where(v < 0, -v, np.maximum(v, 0.0))
     return np.asarray(v * spec.period + v * v / (2.0 * spec.a_brake))
 
 
@@ -79,11 +89,12 @@ def free_length(v: Any, omega: Any, points: np.ndarray, radius: float,
 
 
 def follows_turn(v: Any, omega: Any, spec: RobotSpec) -> Mask:
-    """Whether the robot can follow (v, omega): ``|omega| r_min <= v`` (always without r_min)."""
+    """Whether the robot can follow (v, omega): ``|omega| r_min <= |v|`` (always without r_min)."""
     v, omega = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
     if spec.min_turn_radius is None:
         return np.ones(v.shape, bool)
-    return np.asarray(np.abs(omega) * spec.min_turn_radius <= np.maximum(v, 0.0) + TURN_SLACK)
+    speed = np.where(v < 0, -v, np.maximum(v, 0.0))
+    return np.asarray(np.abs(omega) * spec.min_turn_radius <= speed + TURN_SLACK)
 
 
 def turn_clip(spec: RobotSpec, window: Window, v: float, omega: float) -> float:
@@ -186,7 +197,8 @@ class SafetyFilter:
         cap = float(stopping_distance(self.spec.v_max, self.spec)) + 1.0
         return np.asarray(self.footprint.arc_distance(v, omega, points, cap))
 
-    def safe(self, v: Any, omega: Any, points: np.ndarray, free: Any = None) -> Mask:
+    def safe(self, v: Any, omega: Any, points: np.ndarray, free: Any = None,
+             corridor: Corridor | None = None) -> Mask:
         """The rule on commands (K,): stopping distance within the free arc, turn followable.
 
         Args:
@@ -195,6 +207,8 @@ class SafetyFilter:
             points: known obstacle points (M, 2) in the robot frame [m].
             free: their free arcs [m] if known (exact at least up to the stopping distance),
                 else computed.
+            corridor: the robot's past path (backward commands must stay near it);
+                ``None``: no backward command is safe.
 
         Returns:
             Boolean mask of the broadcast shape of ``v`` and ``omega``.
@@ -205,11 +219,26 @@ class SafetyFilter:
             free = free_length(v, omega, points, self.recovery_radius(inside), self.spec)
         elif free is None:
             free = self.free(v, omega, points)
-        ok = np.asarray(free, float) + SAFETY_SLACK >= stopping_distance(v, self.spec)
+        stop = stopping_distance(v, self.spec)
+        ok = np.asarray(free, float) + SAFETY_SLACK >= stop
         ok &= follows_turn(v, omega, self.spec)
         if not self.is_disc:
             ok &= self._turn_in_place_ok(v, omega, points)
+        if (v < 0).any():
+            ok &= self.behind_ok(v, omega, stop, corridor)
         return np.asarray(ok, bool)
+
+    def behind_ok(self, v: np.ndarray, omega: np.ndarray, stop: np.ndarray,
+                  corridor: Corridor | None) -> Mask:
+        """The unseen-space rule: forward commands pass; backward ones stay in ``corridor``.
+
+        A backward command needs a disc outline and a corridor (:meth:`Corridor.admits` over
+        its stopping path ``stop`` [m]); otherwise it is refused.
+        """
+        back = v < 0
+        if corridor is None or not self.is_disc:
+            return ~back
+        return corridor.admits(v, omega, stop)
 
     def _turn_in_place_ok(self, v: np.ndarray, omega: np.ndarray, points: np.ndarray) -> Mask:
         """Turns on the spot of a non-disc outline: the rotation and its braking stay short."""
@@ -229,15 +258,15 @@ class SafetyFilter:
         distance exceeds L (or the outline is not the spec's disc) the arc is recomputed.
         """
         v, omega = cands.v, cands.omega
-        pts = cands.situation.points
+        pts, corridor = cands.situation.points, cands.situation.corridor
         if not self.is_disc or self.intruders(pts).shape[0]:
-            return self.safe(v, omega, pts)
+            return self.safe(v, omega, pts, corridor=corridor)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
         if far.any():
             free = free.copy()
             free[far] = self.free(v[far], omega[far], pts)
-        return self.safe(v, omega, pts, free)
+        return self.safe(v, omega, pts, free, corridor)
 
     def project(self, window: Window, v: float, omega: float) -> tuple[float, float]:
         """(v, omega) inside the window, the turn limit applied inside it (:func:`turn_clip`)."""
@@ -245,20 +274,21 @@ class SafetyFilter:
         return vc, turn_clip(self.spec, window, vc, omega)
 
     def brake(self, points: np.ndarray, window: Window, prefer: float,
-              extra: Callable[[np.ndarray, np.ndarray], Mask] | None = None
-              ) -> tuple[float, float, bool]:
+              extra: Callable[[np.ndarray, np.ndarray], Mask] | None = None,
+              corridor: Corridor | None = None) -> tuple[float, float, bool]:
         """The best braking command of the window, chosen exactly.
 
         Among the commands of a :attr:`shape` grid over the window (plus ``(v_lo, prefer)``
         with the turn limit applied), the safe ones (and ``extra``'s, if given) with the lowest
-        speed, then the turn rate closest to ``prefer``; if none is safe, a followable turn
-        with the largest free arc beyond its stopping distance.
+        speed ``|v|``, then the turn rate closest to ``prefer``; if none is safe, a followable
+        turn with the largest free arc beyond its stopping distance.
 
         Args:
             points: known obstacle points (M, 2) in the robot frame [m].
             window: this cycle's dynamic window.
             prefer: the turn rate [rad/s] wanted (e.g. toward the freest direction).
             extra: a further condition on (v, omega) arrays (a peer's recovery rule).
+            corridor: the robot's past path, for backward commands (:meth:`safe`).
 
         Returns:
             (v [m/s], omega [rad/s], safe).
@@ -269,15 +299,19 @@ class SafetyFilter:
                            (window.v_lo,), (pw,))
         follow = follows_turn(v, w, spec)
         free = self.free(v, w, points)
-        margin = free - stopping_distance(v, spec)
-        safe = self.safe(v, w, points, free)
+        stop = stopping_distance(v, spec)
+        margin = free - stop
+        if (v < 0).any():  # never back into space the robot has no record of
+            margin = np.where(self.behind_ok(v, w, stop, corridor), margin, -np.inf)
+        safe = self.safe(v, w, points, free, corridor)
         if extra is not None:
             safe &= extra(v, w)
+        speed = np.where(v < 0, -v, v)
         if safe.any():
-            key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, v, np.inf)))
+            key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, speed, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
-        j = int(np.lexsort((np.abs(w - prefer), v, -margin, ~follow))[0])
+        j = int(np.lexsort((np.abs(w - prefer), speed, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
 
 

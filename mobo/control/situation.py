@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobo.control.geometry import arc_distance
+from mobo.control.trail import Corridor
 from mobo.types import RobotSpec
 
 
@@ -37,6 +38,9 @@ class Situation:
         sensing_range: clearance range L [m].
         safety_margin: the margin [m] included in ``spec.radius`` (the safety filter's
             recovery while a point lies inside it, :mod:`mobo.control.safety`).
+        corridor: the robot's own past path in this frame (:mod:`mobo.control.trail`), the
+            only space behind it a backward command may enter; ``None``: no backward
+            command is admissible.
 
     """
 
@@ -49,6 +53,7 @@ class Situation:
     spec: RobotSpec
     sensing_range: float
     safety_margin: float = 0.0
+    corridor: Corridor | None = None
 
     @cached_property
     def theta_target(self) -> float:

@@ -26,13 +26,16 @@ class Window:
 
     @classmethod
     def around(cls, spec: RobotSpec, v: float, omega: float) -> Window:
-        """The window around the measured (v [m/s], omega [rad/s]), inside the absolute limits."""
+        """The window around the measured (v [m/s], omega [rad/s]), inside the absolute limits.
+
+        Speeds span [spec.v_min, spec.v_max] (v_min = 0 for a forward-only robot).
+        """
         dv = spec.accel_max * spec.period
         dw = spec.alpha_max * spec.period
-        v = clip_scalar(float(v), 0.0, spec.v_max)
+        v = clip_scalar(float(v), spec.v_min, spec.v_max)
         omega = clip_scalar(float(omega), -spec.omega_max, spec.omega_max)
         return cls(
-            max(0.0, v - dv), min(spec.v_max, v + dv),
+            max(spec.v_min, v - dv), min(spec.v_max, v + dv),
             max(-spec.omega_max, omega - dw), min(spec.omega_max, omega + dw),
         )
 

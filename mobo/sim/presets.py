@@ -27,6 +27,7 @@ from typing import Any
 
 from mobo.registry import Registry
 from mobo.sim.plants.jackal import JACKAL, JACKAL_RECT
+from mobo.sim.plants.gait import SHIPPED as SNAKE_GAIT
 from mobo.sim.plants.snake import DEAD_TIME as SNAKE_DEAD_TIME
 from mobo.sim.preset_files import load_preset_files, preset_fields
 from mobo.sim.termination import STUCK_DISTANCE, STUCK_TIME
@@ -302,12 +303,16 @@ _SNAKE_NOTES = {
         "controller compensates by planning from the predicted pose (docs/results.md)",
     "guide.engage": "the snake follows shortest paths less well than the cylinder (its body "
         "brushes the obstacles the path hugs): the guide takes over once the robot stalls",
+    "spec.v_min": "the reverse gait's calibrated top backward speed (GaitModel.v_min, "
+        "k_v_rev f_min = -0.263 m/s, docs/plants.md): the snake backs out along its own "
+        "trail when blocked or stuck (mobo.control.recovery)",
 }
 _SNAKE_PRESET: dict[str, Any] = {
     "behaviours": _SNAKE,
     "controller": {**_CONTROLLER, "window_center": "command"},
     "method_options": {"hierarchical": {"tolerance": 0.01}, **_PEERS},
     "plant_params": {"frame": "head", "radius": 0.18, "dead_time": SNAKE_DEAD_TIME},
+    "spec": {"v_min": SNAKE_GAIT.v_min},
     "guide": {"engage": "stalled"},
     "memory": _MEMORY,
     "use_memory": True,
