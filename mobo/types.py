@@ -257,6 +257,11 @@ class Observation:
         v: current forward speed [m/s]: a Python or numpy number, a 0-d or a 1-element
             array. Negative (rolling backwards, a bounce) is accepted.
         omega: current turn rate [rad/s], the same types as ``v``.
+        pose: the robot's pose (x [m], y [m], heading [rad]) in any fixed frame (odometry or a
+            map), or ``None``. Only a robot that can back up (``RobotSpec.v_min < 0``) reads it:
+            its trail of past positions (docs/formulation.md, "Reversing") is then the poses
+            themselves; without it the controller integrates ``v``, ``omega`` (dead reckoning,
+            which drifts).
 
     """
 
@@ -264,6 +269,7 @@ class Observation:
     goal: ArrayLike
     v: float = 0.0
     omega: float = 0.0
+    pose: ArrayLike | None = None
 
     @classmethod
     def from_scan(cls, ranges: ArrayLike, angles: ArrayLike,

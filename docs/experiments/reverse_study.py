@@ -4,8 +4,9 @@ Runs the snake with the grid back end, one process (``n_jobs=1``), reactive and 
 (``map-stalled``, the snake presets' guide), and prints per method: success, episodes with a
 contact, stuck, never moved (path under :data:`NEVER_MOVED` m) and backward commands.
 
-    PYTHONPATH=<checkout> python docs/experiments/reverse_study.py train 24
-    PYTHONPATH=<checkout> python docs/experiments/reverse_study.py suite 3
+    PYTHONPATH=<checkout> python docs/experiments/reverse_study.py train 12 out.json
+    PYTHONPATH=<checkout> python docs/experiments/reverse_study.py suite 3 out.json
+    PYTHONPATH=<checkout> python docs/experiments/reverse_study.py train 12 out.json iwgp guided
 
 ``train N``: ``N`` training worlds (:func:`mobo.lab.splits.training_worlds`, seeds 1000-9999:
 the only episodes any number here was chosen on) x the four methods. ``suite K``: the shipped
@@ -82,11 +83,17 @@ def table(records: list[dict[str, Any]]) -> None:
 
 
 def main(argv: list[str]) -> None:
-    """``split n [out.json]``."""
+    """``split n [out.json [methods [guides]]]`` (comma-separated; default: all)."""
     split, n = argv[0], int(argv[1])
+    methods = argv[3].split(",") if len(argv) > 3 else None
+    guides = argv[4].split(",") if len(argv) > 4 else list(GUIDES)
     everything = []
-    for name, guide in GUIDES.items():
-        recs = [run(j) for j in jobs(split, n, guide)]
+    for name in guides:
+        recs = []
+        for j in jobs(split, n, GUIDES[name]):
+            if methods is None or j.method in methods:
+                recs.append(run(j))
+                print(" ", name, recs[-1], flush=True)
         for r in recs:
             r["guide"] = name
         everything += recs

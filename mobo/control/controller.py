@@ -42,6 +42,7 @@ from mobo.types import (
     integer,
     number,
     positive,
+    real_array,
 )
 
 __all__ = ["Command", "Controller", "FaultModel", "Observation", "RobotSpec", "STATUSES",
@@ -301,7 +302,8 @@ class Controller:
         pts, dropped = as_points(obs.points)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
-        corridor = None if self.recovery is None else self.recovery.observe(v, omega)
+        corridor = None if self.recovery is None else self.recovery.observe(
+            v, omega, _as_pose(obs.pose), self._prev[0])
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
@@ -652,6 +654,17 @@ class Controller:
         return Command(vc, wc, {n: wmap.get(n, 0.0) for n in names},
                        dict(zip(names, map(float, sc_all), strict=True)), status,
                        elapsed, diag)
+
+
+def _as_pose(pose: ArrayLike | None) -> tuple[float, float, float] | None:
+    """``Observation.pose`` as three finite floats, or ``None``; a ConfigError naming it."""
+    if pose is None:
+        return None
+    arr = real_array("pose", pose).reshape(-1)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise ConfigError("pose", f"must be 3 finite numbers (x [m], y [m], heading [rad]), "
+                          f"got {pose!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
 def _make_recovery(recovery: RecoverySettings | dict[str, Any] | None,

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from mobo.control.geometry import arc_pose
 from mobo.control.trail import Corridor, Trail
-from mobo.types import Status, positive
+from mobo.types import Pose, Status, positive
 
 __all__ = ["Recovery", "RecoverySettings"]
 
@@ -87,6 +87,7 @@ class Recovery:
     trail: Trail = field(init=False)
     _history: deque[tuple[float, float]] = field(init=False, repr=False)
     _blocked: int = field(init=False, default=0)
+    _posed: bool = field(init=False, default=False)
     _backing_from: float | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
@@ -98,6 +99,7 @@ class Recovery:
     def reset(self) -> None:
         """A new episode: no trail, no history, not backing."""
         self.trail.reset()
+        self._posed = False
         self._restart()
 
     def _restart(self) -> None:
@@ -118,9 +120,27 @@ class Recovery:
             return 0.0
         return self.trail.travelled - self._backing_from
 
-    def observe(self, v: float, omega: float) -> Corridor:
-        """Integrate the measured velocity of the last period; the corridor to plan with."""
-        self.trail.advance(v, omega, self.period)
+    def observe(self, v: float, omega: float, pose: Pose | None = None,
+                commanded: float = 0.0) -> Corridor:
+        """Record the last period's motion; the corridor to plan with.
+
+        Args:
+            v: measured speed [m/s] (integrated when there is no pose).
+            omega: measured turn rate [rad/s].
+            pose: the observed pose (x [m], y [m], heading [rad]) in a fixed frame, if any.
+            commanded: the speed [m/s] commanded for the last period: with a pose, a move is
+                a forward one only if it was commanded forward and went forward along the
+                previous heading.
+        """
+        if pose is None:
+            self.trail.advance(v, omega, self.period)
+        elif not self._posed:
+            self._posed = True
+            self.trail.reset(pose)
+        else:
+            x, y, th = self.trail.pose
+            along = (pose[0] - x) * np.cos(th) + (pose[1] - y) * np.sin(th)
+            self.trail.move_to(pose, commanded > 0 and along > 0)
         x, y, _ = self.trail.pose
         self._history.append((x, y))
         if self.backing and (self.backed >= self.settings.distance or (

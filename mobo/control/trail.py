@@ -16,9 +16,12 @@ was at every point of the trail, so the backward sweep stays inside the corridor
 itself, widened by ``tolerance``; without a trail nothing backward is admissible (never
 reverse into space the robot has no record of).
 
-:class:`Trail` integrates the measured velocity (v, omega) once per control period (the same
-arc model as the controller, :func:`mobo.control.geometry.arc_pose`: odometry, so its error
-grows with the path) and keeps the forward path as segments about ``spacing`` long, at most
+:class:`Trail` records the observed pose when the observation has one
+(:attr:`mobo.types.Observation.pose`: odometry or localisation; the closed loop passes the
+plant's pose, the frame the obstacle memory uses too), else integrates the measured velocity
+(v, omega) once per control period (the same arc model as the controller,
+:func:`mobo.control.geometry.arc_pose`: dead reckoning, whose error grows with the path; for the
+snake's gait-averaged velocity tens of centimetres per metre), and keeps the forward path as segments about ``spacing`` long, at most
 ``length`` of path; :meth:`Trail.corridor` gives them in the current robot frame as a
 :class:`Corridor`, which the safety filter asks.
 """
@@ -140,9 +143,9 @@ class Trail:
             setattr(self, name, positive(f"trail.{name}", getattr(self, name)))
         self.reset()
 
-    def reset(self) -> None:
-        """Forget the path: the robot is at the odometry origin, nothing behind it is known."""
-        self._pose = [0.0, 0.0, 0.0]
+    def reset(self, pose: Pose | None = None) -> None:
+        """Forget the path: the robot is at ``pose`` (default the origin), nothing known behind."""
+        self._pose = [0.0, 0.0, 0.0] if pose is None else [float(a) for a in pose]
         self._segs = []
         self._anchor = None
         self._travelled = 0.0
@@ -176,11 +179,32 @@ class Trail:
         if v < 0:
             self._anchor = None
         elif self._anchor is not None:
-            ax, ay = self._anchor
-            if math.hypot(self._pose[0] - ax, self._pose[1] - ay) >= self.spacing:
-                self._segs.append((ax, ay, self._pose[0], self._pose[1]))
-                self._anchor = (self._pose[0], self._pose[1])
-                self._trim()
+            self._extend()
+
+    def move_to(self, pose: Pose, forward: bool) -> None:
+        """Record a measured pose (odometry or localisation, the trail's frame).
+
+        ``forward``: the move from the previous pose was a forward one (extends the forward
+        stretch); otherwise a move ends it (standing still keeps it).
+        """
+        x, y, _ = self._pose
+        if forward and self._anchor is None:
+            self._anchor = (x, y)
+        self._travelled += math.hypot(pose[0] - x, pose[1] - y)
+        self._pose = [float(pose[0]), float(pose[1]), float(pose[2])]
+        if not forward and (pose[0], pose[1]) != (x, y):
+            self._anchor = None
+        elif self._anchor is not None:
+            self._extend()
+
+    def _extend(self) -> None:
+        """Close the forward stretch into a segment once it is ``spacing`` long."""
+        assert self._anchor is not None
+        ax, ay = self._anchor
+        if math.hypot(self._pose[0] - ax, self._pose[1] - ay) >= self.spacing:
+            self._segs.append((ax, ay, self._pose[0], self._pose[1]))
+            self._anchor = (self._pose[0], self._pose[1])
+            self._trim()
 
     def _trim(self) -> None:
         """Drop the oldest segments beyond :attr:`length` of path."""

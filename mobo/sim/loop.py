@@ -428,7 +428,7 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float],
         obs_goal = point_to_frame(p.target[0], p.target[1], pose)
         v_m, w_m = robot.velocity()
         c1 = clock()
-        cmd = lp.ctrl.step(Observation(p.points, obs_goal, float(v_m), float(w_m)))
+        cmd = lp.ctrl.step(Observation(p.points, obs_goal, float(v_m), float(w_m), pose=pose))
         c2 = clock()
         t = _advance(lp, k, cmd, dt)
         c3 = clock()
