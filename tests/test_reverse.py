@@ -203,3 +203,22 @@ def test_recovery_settings_name_the_bad_field():
 def test_trail_sampling_is_conservative():
     """The sample step leaves half a step of slack: the tolerance holds between samples."""
     assert SAMPLE_STEP / 2 < RecoverySettings().tolerance
+
+
+def test_the_trail_follows_the_observed_pose_when_there_is_one():
+    """With Observation.pose the trail is the poses themselves, whatever v and omega say."""
+    ctrl = Controller(SPEC, "iwgp", "grid", budget=None)
+    for k in range(30):  # drives along +y in the pose frame while reporting v = 0
+        ctrl.previous = (0.1, 0.0)
+        ctrl.step(Observation(None, (0.0, 5.0), 0.0, 0.0, pose=(1.0, 0.02 * k, math.pi / 2)))
+    seg = ctrl.recovery.trail.corridor().segments
+    # in the robot frame (heading +y) the path lies straight behind: x < 0, y ~ 0
+    assert seg.shape[0] > 0 and (seg[..., 0] <= 1e-9).all()
+    assert np.abs(seg[..., 1]).max() < 1e-9
+
+
+def test_a_malformed_pose_names_the_field():
+    """A pose that is not 3 finite numbers raises a ConfigError naming pose."""
+    ctrl = Controller(SPEC, "iwgp", "grid", budget=None)
+    with pytest.raises(ConfigError, match="pose"):
+        ctrl.step(Observation(None, (1.0, 0.0), 0.0, 0.0, pose=(0.0, float("nan"), 0.0)))
