@@ -145,4 +145,5 @@ def test_stopping_distance_formula():
     assert float(stopping_distance(v, ROBOT)) == pytest.approx(
         v * ROBOT.period + v * v / (2 * ROBOT.a_brake))
     assert float(stopping_distance(0.0, ROBOT)) == 0.0
-    assert math.isclose(float(stopping_distance(-1.0, ROBOT)), 0.0)
+    # backing up (issue 15) needs the stopping path of |v|
+    assert float(stopping_distance(-v, ROBOT)) == float(stopping_distance(v, ROBOT))

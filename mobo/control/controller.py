@@ -243,8 +243,7 @@ class Controller:
         self._pending: Future[BackendResult] | None = None
         self._grid_time = 0.002  # running estimates used to respect the budget [s]
         self._round_time = 0.0002
-        #: the back-out state and odometry trail (``None`` for a forward-only robot)
-        self.recovery = _make_recovery(recovery, robot)
+        self.recovery = _make_recovery(recovery, robot)  # back-out state (None: forward only)
         self.reset()
 
     @property
