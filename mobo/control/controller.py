@@ -413,8 +413,8 @@ class Controller:
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
             return self._finish(engine, s, v, w, Status.ARRIVED, t0, diag)
-        if self.recovery is not None and self.recovery.backing:
-            backed = self._back_out(engine, s, window, t0, diag)
+        if self.recovery is not None:
+            backed, window = self._recover(engine, s, window, t0, diag)
             if backed is not None:
                 return backed
         pv, pw = window.clip(*self._prev)
@@ -437,18 +437,34 @@ class Controller:
             # no plan: fall through to the one-step decision
         return self._decide(engine, s, window, pool, deadline, t0, diag)
 
+    def _recover(self, engine: Engine, s: Situation, window: Window, t0: float,
+                 diag: dict[str, Any]) -> tuple[Command | None, Window]:
+        """The recovery's command if it has one; else the window of the decision methods.
+
+        The decision methods choose among forward commands (the window from ``max(v_lo, 0)``):
+        backing up is the recovery's (docs/formulation.md, 3.2).
+        """
+        if self.recovery is not None and (self.recovery.backing or window.v_hi < 0.0):
+            backed = self._back_out(engine, s, window, t0, diag)
+            if backed is not None:
+                return backed, window
+        return None, dataclasses.replace(window, v_lo=max(window.v_lo, 0.0))
+
     def _back_out(self, engine: Engine, s: Situation, window: Window, t0: float,
                   diag: dict[str, Any]) -> Command | None:
         """One period of backing out (:mod:`mobo.control.recovery`), or ``None`` to re-plan.
 
         While the window still holds only forward speeds, the best braking command; then the
         admissible backward command of a :attr:`SafetyFilter.shape` grid that follows the
-        trail best. Status ``recovering``; ``diag["recovery"]`` is the path backed [m].
+        trail best; once the back-out is over and the window still holds only backward speeds,
+        the best braking command again. Status ``recovering``; ``diag["recovery"]`` is the
+        path backed [m] (``"stopping"`` after the back-out).
         """
         rec = self.recovery
         assert rec is not None and s.corridor is not None
-        diag["recovery"] = rec.backed
-        if window.v_lo >= 0.0:
+        diag["recovery"] = rec.backed if rec.backing else "stopping"
+        if window.v_lo >= 0.0 or not rec.backing:
+            # still moving forward (brake first), or the back-out is over (slow down to 0)
             v, w = self._blocked(s, window)
             return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
         vg, wg = window.grid(*self.safety.shape)
@@ -457,7 +473,10 @@ class Controller:
         if j < 0:
             rec.give_up()
             diag["recovery"] = "gave up: no admissible backward command"
-            return None
+            if window.v_hi >= 0.0:
+                return None
+            v, w = self._blocked(s, window)  # still backing: slow down first
+            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
         return self._finish(engine, s, float(c.v[j]), float(c.omega[j]), Status.RECOVERING,
                             t0, diag)
 
