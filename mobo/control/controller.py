@@ -173,9 +173,10 @@ class Controller:
         recovery: for a robot that can back up (``robot.v_min < 0``): the
             :class:`~mobo.control.recovery.RecoverySettings` of backing out when blocked or
             stuck (default ``RecoverySettings()``; a dict of its fields is accepted). The
-            controller then keeps the robot's odometry trail (integrated from the observed
-            v, omega each step): backward commands are admissible only along it
-            (docs/formulation.md, "Reversing"). Ignored for a forward-only robot.
+            controller then keeps the robot's trail (the observations' ``pose``, else the
+            integrated v, omega): backward commands are admissible only along the forward
+            part of it, and only the recovery issues them (docs/formulation.md, 3.1-3.2).
+            Ignored for a forward-only robot.
 
     Raises:
         UnknownNameError: an unknown method or solver name (with "did you mean").
