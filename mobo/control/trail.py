@@ -22,8 +22,8 @@ plant's pose, the frame the obstacle memory uses too), else integrates the measu
 (v, omega) once per control period (the same arc model as the controller,
 :func:`mobo.control.geometry.arc_pose`: dead reckoning, whose error grows with the path; for
 the snake's gait-averaged velocity tens of centimetres per metre), and keeps the forward path
-as segments about ``spacing`` long, at most ``length`` of path; :meth:`Trail.corridor` gives them in the current robot frame as a
-:class:`Corridor`, which the safety filter asks.
+as segments about ``spacing`` long, at most ``length`` of path; :meth:`Trail.corridor` gives
+them in the current robot frame as a :class:`Corridor`, which the safety filter asks.
 """
 
 from __future__ import annotations
