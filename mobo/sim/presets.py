@@ -26,8 +26,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from mobo.registry import Registry
-from mobo.sim.plants.jackal import JACKAL, JACKAL_RECT
 from mobo.sim.plants.gait import SHIPPED as SNAKE_GAIT
+from mobo.sim.plants.jackal import JACKAL, JACKAL_RECT
 from mobo.sim.plants.snake import DEAD_TIME as SNAKE_DEAD_TIME
 from mobo.sim.preset_files import load_preset_files, preset_fields
 from mobo.sim.termination import STUCK_DISTANCE, STUCK_TIME
