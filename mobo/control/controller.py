@@ -459,7 +459,7 @@ class Controller:
         admissible backward command of a :attr:`SafetyFilter.shape` grid that follows the
         trail best; once the back-out is over and the window still holds only backward speeds,
         the best braking command again. Status ``recovering``; ``diag["recovery"]`` is the
-        path backed [m] (``"stopping"`` after the back-out).
+        distance backed [m] (``"stopping"`` after the back-out).
         """
         rec = self.recovery
         assert rec is not None and s.corridor is not None

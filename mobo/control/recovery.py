@@ -15,7 +15,7 @@ odometry positions. The rule (docs/formulation.md, "Recovery"):
    :attr:`RecoverySettings.lookahead` back along the trail (briskness breaks near-ties);
    status ``recovering``, ``diagnostics["recovery"]`` the path backed so far [m]. While the
    robot still moves forward, the best braking command first.
-3. **Re-plan**: after :attr:`RecoverySettings.distance` of path, when no backward command
+3. **Re-plan**: :attr:`RecoverySettings.distance` away from where it began backing, when no backward command
    is admissible (the trail ends, a remembered point blocks it), or when backing out itself
    makes no progress for ``after`` seconds, the normal decision resumes; the trigger's clocks
    start again from zero.
@@ -43,7 +43,7 @@ class RecoverySettings:
     Args:
         after: how long [s] the robot must be blocked or without progress before it backs out.
         progress: the no-progress radius [m]: the robot stayed within it for ``after``.
-        distance: path length [m] backed out before re-planning.
+        distance: how far [m] (straight line) to back out before re-planning.
         lookahead: the backing target is this far [m] back along the trail.
         slow_cost: [m] added to a backing command's miss distance per unit of speed it lacks
             (relative to the fastest admissible one): prefer backing out briskly.
@@ -88,7 +88,7 @@ class Recovery:
     _history: deque[tuple[float, float]] = field(init=False, repr=False)
     _blocked: int = field(init=False, default=0)
     _posed: bool = field(init=False, default=False)
-    _backing_from: float | None = field(init=False, default=None)
+    _backing_from: tuple[float, float] | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         st = self.settings
@@ -115,10 +115,15 @@ class Recovery:
 
     @property
     def backed(self) -> float:
-        """Path length [m] backed out in the current manoeuvre (0 when not backing)."""
+        """How far [m] the robot is from where the current back-out began (0 when not backing).
+
+        The straight-line distance, not the path: a snake's head sways sideways while its gait
+        runs, and the path of the observed poses would count the sway.
+        """
         if self._backing_from is None:
             return 0.0
-        return self.trail.travelled - self._backing_from
+        x, y, _ = self.trail.pose
+        return float(np.hypot(x - self._backing_from[0], y - self._backing_from[1]))
 
     def observe(self, v: float, omega: float, pose: Pose | None = None,
                 commanded: float = 0.0) -> Corridor:
@@ -157,7 +162,8 @@ class Recovery:
         stalled = full and self._stalled()
         long_blocked = self._blocked * self.period >= self.settings.after
         if (stalled or long_blocked) and self._room():
-            self._backing_from = self.trail.travelled
+            x, y, _ = self.trail.pose
+            self._backing_from = (x, y)
             self._history.clear()  # the no-progress clock of the manoeuvre itself
 
     def give_up(self) -> None:
