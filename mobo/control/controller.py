@@ -457,7 +457,9 @@ class Controller:
 
         While the window still holds only forward speeds, the best braking command; then the
         admissible backward command of a :attr:`SafetyFilter.shape` grid that follows the
-        trail best; once the back-out is over and the window still holds only backward speeds,
+        trail best (if none is admissible and the window holds only backward speeds, the best
+        braking command: slower, the stopping path is shorter; with the window reaching 0 it
+        gives up); once the back-out is over and the window still holds only backward speeds,
         the best braking command again. Status ``recovering``; ``diag["recovery"]`` is the
         distance backed [m] (``"stopping"`` after the back-out).
         """
@@ -471,13 +473,14 @@ class Controller:
         vg, wg = window.grid(*self.safety.shape)
         c = Candidates(vg, wg, s)
         j = rec.choose(c.v, c.omega, admissible(c), s.corridor)
+        if j < 0 and window.v_hi < 0.0:
+            # too fast to keep the stopping path on the trail: slow down, keep backing
+            v, w = self._blocked(s, window)
+            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
         if j < 0:
             rec.give_up()
             diag["recovery"] = "gave up: no admissible backward command"
-            if window.v_hi >= 0.0:
-                return None
-            v, w = self._blocked(s, window)  # still backing: slow down first
-            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
+            return None
         return self._finish(engine, s, float(c.v[j]), float(c.omega[j]), Status.RECOVERING,
                             t0, diag)
 
