@@ -13,12 +13,13 @@ odometry positions. The rule (docs/formulation.md, "Recovery"):
 2. **Back out**: each period, among the window's admissible backward commands (the safety
    filter with the trail corridor), the one whose arc passes nearest the trail point
    :attr:`RecoverySettings.lookahead` back along the trail (briskness breaks near-ties);
-   status ``recovering``, ``diagnostics["recovery"]`` the path backed so far [m]. While the
-   robot still moves forward, the best braking command first.
-3. **Re-plan**: :attr:`RecoverySettings.distance` away from where it began backing, when no backward command
-   is admissible (the trail ends, a remembered point blocks it), or when backing out itself
-   makes no progress for ``after`` seconds, the normal decision resumes; the trigger's clocks
-   start again from zero.
+   status ``recovering``, ``diagnostics["recovery"]`` the distance backed so far [m]. While
+   the robot still moves forward, the best braking command first; when it backs too fast for
+   the trail, the best braking command too.
+3. **Re-plan**: :attr:`RecoverySettings.distance` (straight line) away from where it began
+   backing, when no backward command of a window reaching 0 is admissible (the trail ends, a
+   remembered point blocks it), or when backing out itself makes no progress for ``after``
+   seconds, the normal decision resumes; the trigger's clocks start again from zero.
 """
 
 from __future__ import annotations
