@@ -29,6 +29,7 @@ from mobo.control.inside import project_inside
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
 from mobo.control.pointset import Reduction, reduce_points
+from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
@@ -44,6 +45,7 @@ from mobo.types import (
     integer,
     number,
     positive,
+    real_array,
 )
 
 __all__ = ["Command", "Controller", "FaultModel", "Observation", "RobotSpec", "STATUSES",
@@ -126,7 +128,9 @@ def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
     (:func:`mobo.control.geometry.arc_pose`); what it will see from there is what a command
     issued now acts on when the plant lags by ``dead_time``.
     """
-    x, y, th = (float(a) for a in arc_pose(max(float(v), 0.0), float(omega), dead_time))
+    v = float(v)
+    x, y, th = (float(a) for a in arc_pose(v if v < 0 else max(v, 0.0), float(omega),
+                                           dead_time))
     c, s = math.cos(th), math.sin(th)
     p = np.asarray(points, float).reshape(-1, 2)
     dx, dy = p[:, 0] - x, p[:, 1] - y
@@ -212,6 +216,13 @@ class Controller:
             ``hierarchical``, ``satisfice`` for ``iwgp``); default: those that go with the
             default behaviours (:func:`mobo.control.defaults.method_options`).
         solver_options: options passed through to the back end (e.g. IPOPT options).
+        recovery: for a robot that can back up (``robot.v_min < 0``): the
+            :class:`~mobo.control.recovery.RecoverySettings` of backing out when blocked or
+            stuck (default ``RecoverySettings()``; a dict of its fields is accepted). The
+            controller then keeps the robot's trail (the observations' ``pose``, else the
+            integrated v, omega): backward commands are admissible only along the forward
+            part of it, and only the recovery issues them (docs/formulation.md, 3.2-3.3).
+            Ignored for a forward-only robot.
 
     Raises:
         UnknownNameError: an unknown method or solver name (with "did you mean").
@@ -245,6 +256,7 @@ class Controller:
         horizon: int = 1,
         method_options: dict[str, Any] | None = None,
         solver_options: dict[str, Any] | None = None,
+        recovery: RecoverySettings | dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
@@ -279,6 +291,7 @@ class Controller:
         self._pending: Future[BackendResult] | None = None
         self._grid_time = 0.002  # running estimates used to respect the budget [s]
         self._round_time = 0.0002
+        self.recovery = _make_recovery(recovery, robot)  # back-out state (None: forward only)
         self.reset()
 
     #: the budget's current reserve [s] (:func:`_next_reserve`)
@@ -331,6 +344,8 @@ class Controller:
             self._planner.reset()
         if self.faults is not None:
             self.faults.reset()
+        if self.recovery is not None:
+            self.recovery.reset()
         for engine in self._engines.values():
             engine.reset()
 
@@ -370,16 +385,22 @@ class Controller:
             pts = project_inside(pts, self.inside_distance)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
+        corridor = None if self.recovery is None else self.recovery.observe(
+            v, omega, _as_pose(obs.pose), self._prev[0])
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
+            if corridor is not None and corridor.segments.shape[0]:
+                trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
+                                         self._prev[0], self._prev[1], self.robot.dead_time)
+                corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
         spec, margin = self.geometry_spec, self.safety_margin
         if red.inflation > 0:
             spec = dataclasses.replace(spec, radius=spec.radius + red.inflation)
             margin += red.inflation
         s = Situation(red.points, goal, v, omega, self._prev[0], self._prev[1], spec,
-                      self.sensing_range, margin)
+                      self.sensing_range, margin, corridor)
         return s, dataclasses.replace(red, non_finite=dropped)
 
     def _filter(self, s: Situation) -> SafetyFilter:
@@ -459,7 +480,8 @@ class Controller:
         memo = self._brake_memo
         if memo is not None and memo[0] is s and memo[1] == window:
             return memo[2]
-        out = self._filter(s).brake(s.points, window, self._freest_turn(s, window))
+        out = self._filter(s).brake(s.points, window, self._freest_turn(s, window),
+                                    corridor=s.corridor)
         self._brake_memo = (s, window, out)
         return out
 
@@ -487,7 +509,7 @@ class Controller:
             return c, status
         bv, bw, ok = self._brake(s, window)
         diag.update(safety="braked", rejected=(vc, wc), brake_safe=ok)
-        keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED)
+        keep = status in (Status.ARRIVED, Status.FAULTED, Status.FAILED, Status.RECOVERING)
         return Candidates([bv], [bw], s), (status if keep else Status.BLOCKED)
 
     def step(self, obs: Observation) -> Command:
@@ -528,6 +550,10 @@ class Controller:
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
             return self._finish(engine, s, v, w, Status.ARRIVED, t0, diag)
+        if self.recovery is not None:
+            backed, window = self._recover(engine, s, window, t0, diag)
+            if backed is not None:
+                return backed
         pv, pw = window.clip(*self._prev)
         kept = _kept_previous(engine.method, s, pv, pw)
         if kept is not None:
@@ -535,7 +561,7 @@ class Controller:
         # exact coarse grid: warm start, admissibility check and the NLP's safeguard
         vg, wg = window.grid(*self.warm_grid, (pv,), (pw,))
         i0, cands, scores, ok = exact_select(engine.method, s, vg, wg)
-        if i0 < 0 or not (ok & (cands.v > 0.0)).any():
+        if i0 < 0 or not (ok & (cands.v != 0.0)).any():
             # nothing admissible, or only standing and turning in place: stuck, not pushing
             v, w = self._blocked(s, window)
             return self._finish(engine, s, v, w, Status.BLOCKED, t0, diag)
@@ -547,6 +573,52 @@ class Controller:
                 return self._finish(engine, s, planned[0], planned[1], Status.OK, t0, diag)
             # no plan: fall through to the one-step decision
         return self._decide(engine, s, window, pool, deadline, t0, diag)
+
+    def _recover(self, engine: Engine, s: Situation, window: Window, t0: float,
+                 diag: dict[str, Any]) -> tuple[Command | None, Window]:
+        """The recovery's command if it has one; else the window of the decision methods.
+
+        The decision methods choose among forward commands (the window from ``max(v_lo, 0)``):
+        backing up is the recovery's (docs/formulation.md, 3.2).
+        """
+        if self.recovery is not None and (self.recovery.backing or window.v_hi < 0.0):
+            backed = self._back_out(engine, s, window, t0, diag)
+            if backed is not None:
+                return backed, window
+        return None, dataclasses.replace(window, v_lo=max(window.v_lo, 0.0))
+
+    def _back_out(self, engine: Engine, s: Situation, window: Window, t0: float,
+                  diag: dict[str, Any]) -> Command | None:
+        """One period of backing out (:mod:`mobo.control.recovery`), or ``None`` to re-plan.
+
+        While the window still holds only forward speeds, the best braking command; then the
+        admissible backward command of a :attr:`SafetyFilter.shape` grid that follows the
+        trail best (if none is admissible and the window holds only backward speeds, the best
+        braking command: slower, the stopping path is shorter; with the window reaching 0 it
+        gives up); once the back-out is over and the window still holds only backward speeds,
+        the best braking command again. Status ``recovering``; ``diag["recovery"]`` is the
+        distance backed [m] (``"stopping"`` after the back-out).
+        """
+        rec = self.recovery
+        assert rec is not None and s.corridor is not None
+        diag["recovery"] = rec.backed if rec.backing else "stopping"
+        if window.v_lo >= 0.0 or not rec.backing:
+            # still moving forward (brake first), or the back-out is over (slow down to 0)
+            v, w = self._blocked(s, window)
+            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
+        vg, wg = window.grid(*self.safety.shape)
+        c = Candidates(vg, wg, s)
+        j = rec.choose(c.v, c.omega, admissible(c), s.corridor)
+        if j < 0 and window.v_hi < 0.0:
+            # too fast to keep the stopping path on the trail: slow down, keep backing
+            v, w = self._blocked(s, window)
+            return self._finish(engine, s, v, w, Status.RECOVERING, t0, diag)
+        if j < 0:
+            rec.give_up()
+            diag["recovery"] = "gave up: no admissible backward command"
+            return None
+        return self._finish(engine, s, float(c.v[j]), float(c.omega[j]), Status.RECOVERING,
+                            t0, diag)
 
     def _decide(self, engine: Engine, s: Situation, window: Window, pool: _Pool,
                 deadline: float | None, t0: float, diag: dict[str, Any]) -> Command:
@@ -728,6 +800,8 @@ class Controller:
         wmap = ({} if status == Status.FAULTED else
                 dict(zip(active, map(float, engine.method.weights(sc, s)), strict=True)))
         self._prev = (vc, wc)
+        if self.recovery is not None:
+            self.recovery.record(status)
         diag["free_distance"] = float(free)
         if self.faults is not None:
             diag.setdefault("alive", [names.index(n) for n in active])
@@ -739,6 +813,35 @@ class Controller:
         return Command(vc, wc, {n: wmap.get(n, 0.0) for n in names},
                        dict(zip(names, map(float, sc_all), strict=True)), status,
                        elapsed, diag)
+
+
+def _as_pose(pose: ArrayLike | None) -> tuple[float, float, float] | None:
+    """``Observation.pose`` as three finite floats, or ``None``; a ConfigError naming it."""
+    if pose is None:
+        return None
+    arr = real_array("pose", pose).reshape(-1)
+    if arr.shape != (3,) or not np.isfinite(arr).all():
+        raise ConfigError("pose", f"must be 3 finite numbers (x [m], y [m], heading [rad]), "
+                          f"got {pose!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _make_recovery(recovery: RecoverySettings | dict[str, Any] | None,
+                   robot: RobotSpec) -> Recovery | None:
+    """The controller's :class:`Recovery` for a robot that can back up, else ``None``."""
+    if not robot.reverses:
+        return None
+    if recovery is None:
+        recovery = RecoverySettings()
+    elif isinstance(recovery, dict):
+        try:
+            recovery = RecoverySettings(**recovery)
+        except TypeError as e:
+            raise ConfigError("recovery", f"{e} (fields of RecoverySettings)") from e
+    elif not isinstance(recovery, RecoverySettings):
+        raise ConfigError("recovery", f"must be RecoverySettings, a dict or None, got "
+                          f"{type(recovery).__name__}")
+    return Recovery(recovery, robot.period)
 
 
 def _check_window_center(window_center: str) -> str:

@@ -454,7 +454,7 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float], clock: Callable[[], 
         obs_goal = point_to_frame(p.target[0], p.target[1], pose)
         v_m, w_m = robot.velocity()
         c1 = clock()
-        obs = Observation(p.points, obs_goal, float(v_m), float(w_m))
+        obs = Observation(p.points, obs_goal, float(v_m), float(w_m), pose=pose)
         cmd = lp.ctrl.step(obs)
         c2 = clock()
         t_k, t = t, _advance(lp, k, cmd, dt)
