@@ -102,7 +102,8 @@ pts_st = st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)), max_siz
 def test_every_status_is_safe_and_in_the_window(pts, gx, gy, v, w, method, faulty, margin):
     """Random worlds and states: each command is in the window and safe by rollout (any status)."""
     faults = FaultModel(0.5, k=2, seed=3) if faulty else None
-    ctrl = Controller(ROBOT, method, "grid", budget=None, safety_margin=margin, faults=faults)
+    ctrl = Controller(ROBOT, method, "grid", budget=None, safety_margin=margin, faults=faults,
+                      inside_margin=None)  # the filter on the raw points
     p = np.array(pts, float).reshape(-1, 2)
     r = ROBOT.radius + margin
     obs = Observation(p, (gx, gy), v, w)

@@ -287,13 +287,15 @@ class Controller:
             HorizonConfig.for_backend(robot, self.horizon, self.backend, self.warm_grid,
                                       self._max_points), self.method)
         self.budget = _resolve_budget(budget, robot.period)
-        self._executor: ThreadPoolExecutor | None = None
-        self._pending: Future[BackendResult] | None = None
-        self._grid_time = 0.002  # running estimates used to respect the budget [s]
-        self._round_time = 0.0002
         self.recovery = _make_recovery(recovery, robot)  # back-out state (None: forward only)
         self.reset()
 
+    #: the worker thread of late solves and its pending solve (created on first use)
+    _executor: ThreadPoolExecutor | None = None
+    _pending: Future[BackendResult] | None = None
+    #: running estimates used to respect the budget [s]: a dense-grid solve, a polish round
+    _grid_time = 0.002
+    _round_time = 0.0002
     #: the budget's current reserve [s] (:func:`_next_reserve`)
     _reserve = 0.0
     #: the last cycle's braking command: (situation, window, (v, omega, safe))
@@ -534,18 +536,17 @@ class Controller:
         """
         t0 = time.perf_counter()
         s, red = self._situation(obs)
-        dropped = red.non_finite
         engine = self._full
         if self.faults is not None:
             alive = self.faults.draw(len(self.all_behaviours))
             if len(alive) < max(self.faults.k, 1):
                 v, w = self._blocked(s, self._window(s))
                 return self._finish(engine, s, v, w, Status.FAULTED, t0,
-                                    {"dropped_points": dropped, **red.report(),
+                                    {"dropped_points": red.non_finite, **red.report(),
                                      "alive": list(alive), "output_ok": False})
             engine = self._engine(alive)
         window = self._window(s)
-        diag: dict[str, Any] = {"dropped_points": dropped, "points": int(s.points.shape[0]),
+        diag: dict[str, Any] = {"dropped_points": red.non_finite, "points": len(s.points),
                                 **red.report(), "solver": self.solver_name}
         if s.goal_distance <= self.arrive_radius:
             v, w = window.clip(0.0, 0.0)
