@@ -23,6 +23,7 @@ from mobo.control.behaviours import default_behaviours
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
+from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.methods import METHODS
@@ -144,6 +145,12 @@ class Controller:
         safety_margin: added to ``robot.radius`` in the clearance and admissibility
             geometry [m] (default :data:`DEFAULT_SAFETY_MARGIN`); the paper uses the bare
             radius, which lets arcs graze obstacles within sensor noise.
+        footprint: the robot's outline (:class:`~mobo.control.footprint.Footprint`, e.g.
+            ``Polygon.rectangle(0.42, 0.33)``) the free arcs, the clearance behaviour, the
+            safety filter and the braking command use, inflated by ``safety_margin``;
+            ``None`` (default): the disc of ``robot.radius``. The NLP back ends and the
+            receding horizon plan with its circumscribed disc (a conservative smooth
+            surrogate); the exact stages (grid, pool, polish, filter) decide with the outline.
         window_center: ``"measured"`` (default: the dynamic window is centred on the
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
@@ -195,6 +202,7 @@ class Controller:
         polish: bool = True,
         window_center: str = "measured",
         safety_margin: float = DEFAULT_SAFETY_MARGIN,
+        footprint: Footprint | None = None,
         budget: float | str | None = "default",
         faults: FaultModel | None = None,
         horizon: int = 1,
@@ -205,10 +213,15 @@ class Controller:
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
         self.safety_margin = positive("safety_margin", safety_margin, allow_zero=True)
-        # the disc the clearance geometry uses: the robot inflated by the safety margin
-        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
+        #: the outline of the clearance geometry (inflated by the margin; None: the disc)
+        self.footprint = _check_footprint(footprint, self.safety_margin)
+        # the disc the clearance geometry uses: the robot inflated by the safety margin (with
+        # a footprint its circumscribed disc, the NLP's conservative surrogate)
+        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin
+                                                 if self.footprint is None else
+                                                 self.footprint.circumradius)
         #: the admissibility rule every returned command passes (mobo.control.safety)
-        self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
+        self.safety = SafetyFilter(self.geometry_spec, self.footprint, margin=self.safety_margin)
         self.sensing_range = positive("sensing_range", sensing_range)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
         if not isinstance(arrival, bool):
@@ -299,7 +312,7 @@ class Controller:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
         s = Situation(pts, goal, v, omega, self._prev[0], self._prev[1],
-                      self.geometry_spec, self.sensing_range, self.safety_margin)
+                      self.geometry_spec, self.sensing_range, self.safety_margin, self.footprint)
         return s, dropped
 
     def _window(self, s: Situation) -> Window:
@@ -318,15 +331,18 @@ class Controller:
         """The window's turn rate [rad/s] toward the freest direction.
 
         The freest direction is the heading (of 36 around the robot) along which
-        the disc could travel furthest in a straight line; ties go to the smallest
-        turn. The turn rate is the window's extreme toward it.
+        the disc (the footprint, turned to that heading) could travel furthest in a straight
+        line; ties go to the smallest turn. The turn rate is the window's extreme toward it.
         """
         headings = np.linspace(-np.pi, np.pi, 37)[:-1]
         c, sn = np.cos(headings), np.sin(headings)
         px, py = s.points[:, 0], s.points[:, 1]
+        fp = self.footprint
         free = np.array([
             arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
-                         self.geometry_spec.radius, self.sensing_range)
+                         self.geometry_spec.radius, self.sensing_range) if fp is None else
+            fp.arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
+                            self.sensing_range)
             for ci, si in zip(c, sn, strict=True)
         ])
         best = headings[np.lexsort((np.abs(headings), -np.round(free, 6)))[0]]
@@ -695,6 +711,16 @@ def _check_behaviours(behaviours: list[Behaviour] | None) -> list[Behaviour]:
     if len(set(names)) != len(names):
         raise ConfigError("behaviours", f"names must be unique, got {names}")
     return out
+
+
+def _check_footprint(footprint: Footprint | None, margin: float) -> Footprint | None:
+    """The footprint inflated by the safety ``margin`` [m] (``None`` stays ``None``)."""
+    if footprint is None:
+        return None
+    if not isinstance(footprint, Footprint):
+        raise ConfigError("footprint", f"must be a Footprint (Disc, Polygon) or None, got "
+                          f"{type(footprint).__name__}")
+    return footprint.inflated(margin) if margin > 0 else footprint
 
 
 def _check_faults(faults: FaultModel | None) -> FaultModel | None:

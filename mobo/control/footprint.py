@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobo.control import native
 from mobo.control.geometry import STRAIGHT_KAPPA, arc_distance
 from mobo.exceptions import ConfigError
 
@@ -78,6 +79,13 @@ class Footprint:
         """The outline grown by ``margin`` [m] (a safety margin)."""
         raise NotImplementedError
 
+    def offset(self, points: ArrayLike) -> FloatArray:
+        """The inflation [m] at which each point (M, 2) meets the outline (< 0: inside).
+
+        ``self.inflated(m)`` holds exactly the points with ``offset <= m``.
+        """
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class Disc(Footprint):
@@ -114,6 +122,11 @@ class Disc(Footprint):
         """A disc of ``radius + margin``."""
         return Disc(self.radius + float(margin))
 
+    def offset(self, points: ArrayLike) -> FloatArray:
+        """Distance from the centre less the radius [m]."""
+        p = _points(points)
+        return np.asarray(np.hypot(p[:, 0], p[:, 1]) - self.radius)
+
 
 @dataclass(frozen=True)
 class Polygon(Footprint):
@@ -125,6 +138,7 @@ class Polygon(Footprint):
 
     vertices: tuple[tuple[float, float], ...]
     _v: FloatArray = field(init=False, repr=False, compare=False)
+    _r: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -139,6 +153,7 @@ class Polygon(Footprint):
         if abs(area2) < 1e-12 or (turn < -1e-12).any():
             raise ConfigError("footprint.vertices", "must be a convex polygon with an area")
         object.__setattr__(self, "_v", v)
+        object.__setattr__(self, "_r", float(np.max(np.hypot(v[:, 0], v[:, 1]))))
         object.__setattr__(self, "vertices", tuple(map(tuple, v.tolist())))
         if not bool(self.contains(np.zeros((1, 2)))[0]):
             raise ConfigError("footprint.vertices", "must contain the reference point (0, 0)")
@@ -156,7 +171,7 @@ class Polygon(Footprint):
     @property
     def circumradius(self) -> float:  # type: ignore[override]
         """Largest vertex distance from the reference point [m]."""
-        return float(np.max(np.hypot(self._v[:, 0], self._v[:, 1])))
+        return self._r
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Points inside or on the outline (every edge's cross product >= 0)."""
@@ -176,6 +191,15 @@ class Polygon(Footprint):
         bis = n + n_prev
         scale = float(margin) / np.maximum(np.einsum("ij,ij->i", bis, n), 1e-12)
         return Polygon(tuple(map(tuple, (a + bis * scale[:, None]).tolist())))
+
+    def offset(self, points: ArrayLike) -> FloatArray:
+        """Largest signed distance [m] of each point beyond an edge's line (the mitred offset)."""
+        p = _points(points)
+        a, e = self._edges()
+        n = np.column_stack((e[:, 1], -e[:, 0])) / np.hypot(e[:, 0], e[:, 1])[:, None]
+        d = ((p[:, None, 0] - a[None, :, 0]) * n[None, :, 0]
+             + (p[:, None, 1] - a[None, :, 1]) * n[None, :, 1])
+        return np.asarray(d.max(axis=1))
 
     def _edges(self) -> tuple[FloatArray, FloatArray]:
         a = self._v
@@ -222,7 +246,37 @@ class Polygon(Footprint):
 
     def arc_distance(self, v: ArrayLike, omega: ArrayLike, points: ArrayLike,
                      max_range: float) -> FloatArray:
-        """Exact sweep of the convex outline along each arc (see the module docstring)."""
+        """Exact sweep of the convex outline along each arc (see the module docstring).
+
+        Evaluated by the native C kernel (:func:`mobo.control.native.polygon_distance`) when
+        it is available, else in numpy (:meth:`arc_distance_numpy`); they agree to rounding.
+        """
+        pts = _points(points)
+        v_a, w_a = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
+        shape = v_a.shape
+        vv, ww = v_a.reshape(-1), w_a.reshape(-1)
+        if pts.shape[0] == 0:
+            return np.full(shape, float(max_range))
+        out = native.polygon_distance(vv, ww, pts, self._v, self.circumradius, max_range)
+        if out is None:
+            return self.arc_distance_numpy(v_a, w_a, pts, max_range)
+        self._spins(out, vv, ww, pts, max_range)
+        return out.reshape(shape)
+
+    def _spins(self, out: FloatArray, vv: FloatArray, ww: FloatArray, pts: FloatArray,
+               max_range: float) -> None:
+        """Rows turning in place (v <= 0, omega != 0): 0 if the rotation meets a point."""
+        spin = (vv <= 0) & (ww != 0)
+        if not spin.any():
+            return
+        room = {d: self.turn_angle(d, pts) < TWO_PI for d in (1.0, -1.0) if
+                bool((np.sign(ww[spin]) == d).any())}
+        for d, hit in room.items():
+            out[spin & (np.sign(ww) == d)] = 0.0 if hit else float(max_range)
+
+    def arc_distance_numpy(self, v: ArrayLike, omega: ArrayLike, points: ArrayLike,
+                           max_range: float) -> FloatArray:
+        """:meth:`arc_distance` in numpy (the reference of the C kernel)."""
         pts = _points(points)
         v_a, w_a = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
         shape = v_a.shape
@@ -244,13 +298,23 @@ class Polygon(Footprint):
             ang = self._rotation_to_contact(centre, np.sign(k), pts).min(axis=1)
             s = np.where(ang < TWO_PI, ang / np.abs(k), np.inf)
             out[arc] = np.minimum(s, float(max_range))
-        spin = (vv <= 0) & (ww != 0)
-        for i in np.flatnonzero(spin):
-            out[i] = 0.0 if self.turn_angle(float(ww[i]), pts) < TWO_PI else float(max_range)
+        self._spins(out, vv, ww, pts, max_range)
         return out.reshape(shape)
 
     def turn_angle(self, direction: float, points: ArrayLike) -> float:
         """Exact rotation [rad] about the reference point before the outline meets a point."""
+        pts = _points(points)
+        if pts.shape[0] == 0 or direction == 0:
+            return TWO_PI
+        if bool(self.contains(pts).any()):
+            return 0.0
+        fast = native.polygon_turn(pts, self._v, direction)
+        if fast is not None:
+            return fast
+        return self.turn_angle_numpy(direction, pts)
+
+    def turn_angle_numpy(self, direction: float, points: ArrayLike) -> float:
+        """:meth:`turn_angle` in numpy (the reference of the C kernel)."""
         pts = _points(points)
         if pts.shape[0] == 0 or direction == 0:
             return TWO_PI

@@ -21,7 +21,13 @@ A refused cache (another user's, or writable by others) falls back to numpy and
 ``MOBO_NATIVE=0`` in the environment, :func:`arc_kernel` returns ``None`` and the numpy
 implementation is used: results agree to rounding, speed differs.
 
-A second kernel, :func:`dijkstra`, is the cost-to-go field of :class:`mobo.sim.guide.CostToGo`
+The convex polygon's sweep (:meth:`mobo.control.footprint.Polygon.arc_distance`, the Jackal's
+rectangle) has its own kernels, :func:`polygon_distance` and :func:`polygon_turn`: the same
+expressions as the numpy code, with the disc kernel's nearest-first early exit (bounded by
+the polygon's circumradius) and an exact annulus test that skips points whose circle about
+the arc's centre misses the polygon; agreement with numpy is tested (<= 1e-12 m).
+
+A further kernel, :func:`dijkstra`, is the cost-to-go field of :class:`mobo.sim.guide.CostToGo`
 (Dijkstra's algorithm on an 8-connected grid), built the same way into its own library.
 It repeats the pure-Python loop step for step (same pop order, same arithmetic, the edge
 factors passed in from Python), so its result is bit-identical to the fallback.
@@ -136,6 +142,183 @@ int mobo_arc_distance(long K, const double *v, const double *w, long M, const do
         out[i] = d;
     }
     free(s);
+    return 0;
+}
+"""
+
+
+POLYGON_SOURCE = r"""
+#include <math.h>
+#include <stdlib.h>
+
+#define STRAIGHT_KAPPA 1e-9
+#define TWO_PI (2.0 * 3.14159265358979311599796346854)
+
+/* The sweep of a convex polygon (E vertices, counter-clockwise, row-major (E, 2)) along arcs;
+   see mobo/control/footprint.py, Polygon (same expressions, same order of operations). */
+
+static int polygon_contains(long E, const double *a, double x, double y) {
+    for (long e = 0; e < E; ++e) {
+        long f = (e + 1) % E;
+        double ex = a[2 * f] - a[2 * e], ey = a[2 * f + 1] - a[2 * e + 1];
+        if (ex * (y - a[2 * e + 1]) - ey * (x - a[2 * e]) < -1e-12) return 0;
+    }
+    return 1;
+}
+
+/* The polygon relative to a rotation centre c: per edge (acx, acy, ex, ey, qa, qb, |ac|^2),
+   and the squared radii of the annulus about c that holds the polygon. */
+typedef struct { double acx, acy, ex, ey, qa, qb, ac2; } edge;
+
+static void edges_about(long E, const double *a, double cx, double cy, edge *g,
+                        double *lo2, double *hi2) {
+    double hi = 0.0, lo = INFINITY;
+    int inside = polygon_contains(E, a, cx, cy);
+    for (long e = 0; e < E; ++e) {
+        long f = (e + 1) % E;
+        edge *h = &g[e];
+        h->acx = a[2 * e] - cx; h->acy = a[2 * e + 1] - cy;
+        h->ex = a[2 * f] - a[2 * e]; h->ey = a[2 * f + 1] - a[2 * e + 1];
+        h->qa = h->ex * h->ex + h->ey * h->ey;
+        h->qb = 2.0 * (h->acx * h->ex + h->acy * h->ey);
+        h->ac2 = h->acx * h->acx + h->acy * h->acy;
+        if (h->ac2 > hi) hi = h->ac2;
+        double t = -(h->acx * h->ex + h->acy * h->ey) / h->qa;  /* closest point of the edge */
+        t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+        double dx = h->acx + t * h->ex, dy = h->acy + t * h->ey;
+        double d2 = dx * dx + dy * dy;
+        if (d2 < lo) lo = d2;
+    }
+    *hi2 = hi;
+    *lo2 = inside ? 0.0 : lo;
+}
+
+/* Rotation [rad] in [0, 2 pi] of the point q (relative to c) about c until it meets an edge;
+   the point turns clockwise for sign > 0 (a left turn of the robot). */
+static double rotation(long E, const edge *g, double qx, double qy, double sign) {
+    double rho2 = qx * qx + qy * qy, best = TWO_PI;
+    for (long e = 0; e < E; ++e) {
+        const edge *h = &g[e];
+        double qc = h->ac2 - rho2;
+        double disc = h->qb * h->qb - 4.0 * h->qa * qc;
+        if (!(disc >= 0.0)) continue;
+        double root = sqrt(disc);
+        for (int r = 0; r < 2; ++r) {
+            double t = (r == 0 ? (-h->qb - root) : (-h->qb + root)) / (2.0 * h->qa);
+            if (!(t >= 0.0 && t <= 1.0)) continue;
+            double hx = h->acx + t * h->ex, hy = h->acy + t * h->ey;
+            double ccw = atan2(qx * hy - qy * hx, qx * hx + qy * hy);
+            double ang = sign > 0.0 ? -ccw : ccw;
+            ang = fmod(ang, TWO_PI);
+            if (ang < 0.0) ang += TWO_PI;
+            if (ang == 0.0) ang = 0.0;
+            if (fabs(ang - TWO_PI) < 1e-12) ang = 0.0;
+            if (ang < best) best = ang;
+        }
+    }
+    return best;
+}
+
+/* Travel [m] along +x before (x, y) meets an edge; INFINITY if never. */
+static double straight(long E, const double *a, double x, double y) {
+    double best = INFINITY;
+    for (long e = 0; e < E; ++e) {
+        long f = (e + 1) % E;
+        double ex = a[2 * f] - a[2 * e], ey = a[2 * f + 1] - a[2 * e + 1];
+        double t = (y - a[2 * e + 1]) / ey;
+        if (!(isfinite(t) && t >= 0.0 && t <= 1.0)) continue;
+        double s = x - (a[2 * e] + t * ex);
+        if (s >= -1e-12) {
+            s = s > 0.0 ? s : 0.0;
+            if (s < best) best = s;
+        }
+    }
+    return best;
+}
+
+static int by_bound(const void *p, const void *q) {
+    double x = ((const double *)p)[0], y = ((const double *)q)[0];
+    return (x > y) - (x < y);
+}
+
+/* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
+   polygon touches one of the M points (row-major (M, 2)), capped at L; rows with v <= 0 get L
+   (the caller handles turning in place). Returns 1 (and out = 0) when a point is inside the
+   polygon, 0 otherwise, -1 out of memory. R is the polygon's circumradius: a point P cannot
+   be touched before s = |P| - R, so points are visited by that bound and the scan stops once
+   it reaches the smallest distance found; a point whose circle about the arc's centre misses
+   the annulus holding the polygon (a relative 1e-9 guard band) is skipped. */
+int mobo_polygon_distance(long K, const double *v, const double *w, long M, const double *pts,
+                          long E, const double *a, double R, double L, double *out) {
+    for (long m = 0; m < M; ++m) {
+        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) {
+            for (long i = 0; i < K; ++i) out[i] = 0.0;
+            return 1;
+        }
+    }
+    double *s = (double *)malloc(sizeof(double) * 3 * (M > 0 ? M : 1));
+    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
+    if (s == NULL || g == NULL) { free(s); free(g); return -1; }
+    long n = 0;
+    for (long m = 0; m < M; ++m) {
+        double x = pts[2 * m], y = pts[2 * m + 1];
+        double b = sqrt(x * x + y * y) - R;
+        if (b >= L) continue;
+        s[3 * n] = b; s[3 * n + 1] = x; s[3 * n + 2] = y;
+        ++n;
+    }
+    qsort(s, (size_t)n, 3 * sizeof(double), by_bound);
+    double line = -1.0;  /* the straight distance, computed once */
+    for (long i = 0; i < K; ++i) {
+        if (!(v[i] > 0.0)) { out[i] = L; continue; }
+        double k = w[i] / v[i];
+        if (fabs(k) < STRAIGHT_KAPPA) {
+            if (line < 0.0) {
+                line = L;
+                for (long m = 0; m < n; ++m) {
+                    double d = straight(E, a, s[3 * m + 1], s[3 * m + 2]);
+                    if (d < line) line = d;
+                }
+            }
+            out[i] = line;
+            continue;
+        }
+        double cy = 1.0 / k, ak = fabs(k), sign = k > 0.0 ? 1.0 : -1.0, lo2, hi2;
+        edges_about(E, a, 0.0, cy, g, &lo2, &hi2);
+        double d = L;
+        for (long m = 0; m < n && s[3 * m] < d; ++m) {
+            double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
+            double rho2 = qx * qx + qy * qy;
+            if (rho2 > hi2 * (1.0 + 1e-9) || rho2 < lo2 * (1.0 - 1e-9)) continue;
+            double ang = rotation(E, g, qx, qy, sign);
+            if (ang < TWO_PI) {
+                double e = ang / ak;
+                if (e < d) d = e;
+            }
+        }
+        out[i] = d;
+    }
+    free(s); free(g);
+    return 0;
+}
+
+/* The rotation [rad] in place (sign of direction) before the polygon meets a point (2 pi if
+   none); out[0] receives it. Returns -1 out of memory, else 0. */
+int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double direction,
+                      double *out) {
+    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
+    if (g == NULL) return -1;
+    double lo2, hi2, best = TWO_PI, sign = direction > 0.0 ? 1.0 : -1.0;
+    edges_about(E, a, 0.0, 0.0, g, &lo2, &hi2);
+    for (long m = 0; m < M; ++m) {
+        double qx = pts[2 * m], qy = pts[2 * m + 1];
+        double rho2 = qx * qx + qy * qy;
+        if (rho2 > hi2 * (1.0 + 1e-9)) continue;
+        double ang = rotation(E, g, qx, qy, sign);
+        if (ang < best) best = ang;
+    }
+    out[0] = best;
+    free(g);
     return 0;
 }
 """
@@ -425,6 +608,71 @@ def arc_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, radius: floa
           float(radius), float(max_range), out.ctypes.data) != 0:
         raise MemoryError("mobo_arc_distance: out of memory")
     return out
+
+
+def polygon_kernels() -> tuple[Any, Any] | None:
+    """The compiled ``mobo_polygon_distance`` and ``mobo_polygon_turn``, or ``None``.
+
+    Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
+    build is remembered (``_state["polygon_error"]``).
+    """
+    p, lg, dbl = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
+    dist = _kernel("polygon", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_distance",
+                   [lg, p, p, lg, p, lg, p, dbl, dbl, p])
+    if dist is None:
+        return None
+    turn = _kernel("polygon_turn", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_turn",
+                   [lg, p, lg, p, dbl, p])
+    return None if turn is None else (dist, turn)
+
+
+def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices: np.ndarray,
+                     circumradius: float, max_range: float) -> np.ndarray | None:
+    """Native sweep of a convex polygon along arcs (:meth:`mobo.control.footprint.Polygon.arc_distance`).
+
+    Args:
+        v: flat speeds (K,) [m/s].
+        omega: flat turn rates (K,) [rad/s].
+        pts: obstacle points (M, 2) [m].
+        vertices: the polygon (E, 2) [m], counter-clockwise.
+        circumradius: its largest vertex distance from the origin [m].
+        max_range: cap [m].
+
+    Returns:
+        (K,) distances (rows with v <= 0: ``max_range``, or 0 when a point is inside the
+        polygon), or ``None`` when the kernel is unavailable.
+
+    """
+    fns = polygon_kernels()
+    if fns is None:
+        return None
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    omega = np.ascontiguousarray(omega, dtype=np.float64)
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
+    out = np.empty(v.shape[0])
+    if fns[0](v.shape[0], v.ctypes.data, omega.ctypes.data, pts.shape[0], pts.ctypes.data,
+              a.shape[0], a.ctypes.data, float(circumradius), float(max_range),
+              out.ctypes.data) < 0:
+        raise MemoryError("mobo_polygon_distance: out of memory")
+    return out
+
+
+def polygon_turn(pts: np.ndarray, vertices: np.ndarray, direction: float) -> float | None:
+    """Native rotation [rad] in place before the polygon meets a point (``2 pi``: none).
+
+    ``None`` when the kernel is unavailable. The caller handles points inside the polygon.
+    """
+    fns = polygon_kernels()
+    if fns is None:
+        return None
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
+    out = np.empty(1)
+    if fns[1](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, float(direction),
+              out.ctypes.data) != 0:
+        raise MemoryError("mobo_polygon_turn: out of memory")
+    return float(out[0])
 
 
 def dijkstra_kernel() -> Any:

@@ -168,9 +168,32 @@ class SafetyFilter:
     def intruders(self, points: np.ndarray) -> np.ndarray:
         """The known points (P, 2) inside the safety margin (empty without a margin) [m]."""
         pts = np.asarray(points, float).reshape(-1, 2)
-        if self.margin <= 0 or not self.is_disc or pts.shape[0] == 0:
+        if self.margin <= 0 or pts.shape[0] == 0:
             return pts[:0]
+        if not self.is_disc:
+            assert self.footprint is not None
+            return pts[self.footprint.contains(pts)]
         return pts[np.einsum("ij,ij->i", pts, pts) <= self.spec.radius ** 2]
+
+    def recovery_outline(self, inside: np.ndarray) -> Footprint:
+        """The outline checked while points lie inside a non-disc footprint's margin.
+
+        The bare outline inflated by the current clearance (the smallest
+        :meth:`~mobo.control.footprint.Footprint.offset` of ``inside`` less
+        :data:`RECOVERY_SLACK`, at least 0): as :meth:`recovery_radius` for the disc.
+        """
+        assert self.footprint is not None
+        bare = self.footprint.inflated(-self.margin)
+        clearance = float(np.min(bare.offset(inside))) - RECOVERY_SLACK
+        return bare.inflated(max(0.0, clearance))
+
+    def _recovery_free(self, v: np.ndarray, omega: np.ndarray, points: np.ndarray,
+                       inside: np.ndarray) -> NDArray[np.float64]:
+        """Free arcs [m] of the recovery outline (disc: :meth:`recovery_radius`)."""
+        if self.is_disc:
+            return free_length(v, omega, points, self.recovery_radius(inside), self.spec)
+        cap = float(stopping_distance(self.spec.v_max, self.spec)) + 1.0
+        return np.asarray(self.recovery_outline(inside).arc_distance(v, omega, points, cap))
 
     @property
     def is_disc(self) -> bool:
@@ -202,22 +225,27 @@ class SafetyFilter:
         v, omega = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
         inside = self.intruders(points)
         if inside.shape[0]:
-            free = free_length(v, omega, points, self.recovery_radius(inside), self.spec)
+            free = self._recovery_free(v, omega, points, inside)
         elif free is None:
             free = self.free(v, omega, points)
         ok = np.asarray(free, float) + SAFETY_SLACK >= stopping_distance(v, self.spec)
         ok &= follows_turn(v, omega, self.spec)
         if not self.is_disc:
-            ok &= self._turn_in_place_ok(v, omega, points)
+            ok &= self._turn_in_place_ok(v, omega, points, inside)
         return np.asarray(ok, bool)
 
-    def _turn_in_place_ok(self, v: np.ndarray, omega: np.ndarray, points: np.ndarray) -> Mask:
-        """Turns on the spot of a non-disc outline: the rotation and its braking stay short."""
+    def _turn_in_place_ok(self, v: np.ndarray, omega: np.ndarray, points: np.ndarray,
+                          inside: np.ndarray) -> Mask:
+        """Turns on the spot of a non-disc outline: the rotation and its braking stay short.
+
+        While points lie inside the margin the recovery outline turns (:meth:`recovery_outline`).
+        """
         ok = np.ones(v.shape, bool)
         spin = (v <= 0.0) & (omega != 0.0)
         if spin.any():
             assert self.footprint is not None
-            room = {d: self.footprint.turn_angle(d, points) for d in (1.0, -1.0)}
+            fp = self.recovery_outline(inside) if inside.shape[0] else self.footprint
+            room = {d: fp.turn_angle(d, points) for d in (1.0, -1.0)}
             limit = np.where(omega > 0, room[1.0], room[-1.0])
             ok[spin] = stopping_angle(omega[spin], self.spec) <= limit[spin]
         return ok
@@ -230,7 +258,23 @@ class SafetyFilter:
         """
         v, omega = cands.v, cands.omega
         pts = cands.situation.points
-        if not self.is_disc or self.intruders(pts).shape[0]:
+        if not self.is_disc:
+            return self._admissible_outline(cands)
+        if self.intruders(pts).shape[0]:
+            return self.safe(v, omega, pts)
+        free = cands.distance
+        far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
+        if far.any():
+            free = free.copy()
+            free[far] = self.free(v[far], omega[far], pts)
+        return self.safe(v, omega, pts, free)
+
+    def _admissible_outline(self, cands: Candidates) -> Mask:
+        """:meth:`admissible` for a non-disc footprint: the candidates' free arcs are reused
+        when they are this outline's (the situation's footprint) and no point intrudes."""
+        v, omega = cands.v, cands.omega
+        pts = cands.situation.points
+        if cands.situation.footprint != self.footprint or self.intruders(pts).shape[0]:
             return self.safe(v, omega, pts)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
@@ -282,16 +326,18 @@ class SafetyFilter:
 
 
 def admissible(cands: Candidates) -> Mask:
-    """The safety rule on candidates of the situation's spec (its disc, its margin): mask (K,).
+    """The safety rule on candidates of the situation's spec (its disc or footprint, its margin).
+
+    Returns the mask (K,).
 
     ``v T + v^2 / (2 a_brake) <= D(v, omega)`` and, with ``spec.min_turn_radius``,
     ``|omega| r_min <= v`` (:class:`SafetyFilter`).
     """
     s = cands.situation
-    return _filter(s.spec, s.safety_margin).admissible(cands)
+    return _filter(s.spec, s.safety_margin, s.footprint).admissible(cands)
 
 
 @functools.lru_cache(maxsize=64)
-def _filter(spec: RobotSpec, margin: float) -> SafetyFilter:
-    """The disc filter of a situation's spec and margin, built once (specs are frozen)."""
-    return SafetyFilter(spec, margin=margin)
+def _filter(spec: RobotSpec, margin: float, footprint: Footprint | None = None) -> SafetyFilter:
+    """The filter of a situation's spec, margin and footprint, built once (all frozen)."""
+    return SafetyFilter(spec, footprint, margin=margin)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance
 from mobo.types import RobotSpec
 
@@ -37,6 +38,9 @@ class Situation:
         sensing_range: clearance range L [m].
         safety_margin: the margin [m] included in ``spec.radius`` (the safety filter's
             recovery while a point lies inside it, :mod:`mobo.control.safety`).
+        footprint: the outline the free arcs are computed for, inflated by the margin
+            (``None``: the disc of ``spec.radius``; a polygon's ``spec.radius`` is then its
+            circumscribed disc, the NLP back ends' conservative surrogate).
 
     """
 
@@ -49,6 +53,7 @@ class Situation:
     spec: RobotSpec
     sensing_range: float
     safety_margin: float = 0.0
+    footprint: Footprint | None = None
 
     @cached_property
     def theta_target(self) -> float:
@@ -94,8 +99,10 @@ class Candidates:
 
     @cached_property
     def distance(self) -> NDArray[np.float64]:
-        """Exact free arc length D(v, omega) [m], capped at the sensing range (K,)."""
+        """Exact free arc length D(v, omega) [m] of the footprint, capped at the range L (K,)."""
         s = self.situation
+        if s.footprint is not None:
+            return s.footprint.arc_distance(self.v, self.omega, s.points, s.sensing_range)
         return arc_distance(self.v, self.omega, s.points, s.spec.radius, s.sensing_range)
 
 
