@@ -426,6 +426,22 @@ def jackal_spec(params: dict[str, Any] | None = None,
                      brake_max=brake_max)
 
 
+def planning_footprint(params: dict[str, Any] | None = None,
+                       preset: str | Preset = PRESET) -> Any:
+    """The outline the BARN controller plans with: the rectangle's, or ``None`` (the disc).
+
+    A ``length`` x ``width`` plant (padded by ``padding`` on every side, as its pymunk box) is
+    planned as that :class:`~mobo.control.footprint.Polygon`; a disc plant as its disc.
+    """
+    from mobo.control.footprint import Polygon
+
+    p = {**get_preset(preset).plant_params, **(params or {})}
+    if "length" in p and "width" in p:
+        return Polygon.rectangle(float(p["length"]), float(p["width"]),
+                                 padding=float(p.get("padding", 0.0)))
+    return None
+
+
 class RecoveryController:
     """Steer with a bare-radius controller while a reading is inside the main one's safety margin.
 
@@ -448,6 +464,8 @@ class RecoveryController:
         self.controller = controller
         self.recovery = recovery
         self._inflated = float(getattr(controller, "geometry_spec", controller.robot).radius)
+        #: the main controller's inflated outline (``None``: its disc)
+        self.footprint = getattr(controller, "footprint", None)
         self.recoveries = 0
         self.behaviours = controller.behaviours
         self.method_name = controller.method_name
@@ -460,9 +478,14 @@ class RecoveryController:
         self.recoveries = 0
 
     def step(self, obs: Observation) -> Command:
-        """Step the recovery controller if a point is inside the inflated disc, else the main."""
+        """Step the recovery controller if a point is inside the inflated outline, else the main."""
         pts = np.asarray(obs.points, float).reshape(-1, 2)
-        if len(pts) and float(np.min(np.einsum("ij,ij->i", pts, pts))) < self._inflated ** 2:
+        if self.footprint is not None:
+            inside = len(pts) > 0 and bool(self.footprint.contains(pts).any())
+        else:
+            inside = len(pts) > 0 and float(np.min(np.einsum("ij,ij->i", pts, pts))) < \
+                self._inflated ** 2
+        if inside:
             self.recoveries += 1
             return self.recovery.step(obs)
         return self.controller.step(obs)
@@ -513,12 +536,13 @@ def barn_controller(method: str, solver: str, pre: Preset,
     if is_peer(method):  # a classical peer recovers on its own: no RecoveryController
         return make_controller(method, spec, solver, pre.method_options_for(method),
                                **{k: v for k, v in opts.items() if k != "method_options"}), opts
+    fp = planning_footprint(plant_params, pre)
     ctrl = Controller(spec, method, solver, behaviours=behaviours(behaviour_options, pre),
-                      **opts)
+                      footprint=fp, **opts)
     if (pre.recovery if recovery is None else recovery) and \
             float(opts.get("safety_margin", 0.0)) > 0:
         bare = Controller(spec, method, solver, behaviours=behaviours(behaviour_options, pre),
-                          **{**opts, "safety_margin": 0.0})
+                          footprint=fp, **{**opts, "safety_margin": 0.0})
         return RecoveryController(ctrl, bare), opts
     return ctrl, opts
 
@@ -573,13 +597,18 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
     sgt = pre.guide.get("sight") if sight is FROM_PRESET else sight
     g = _episode_guide(guide, world, d, pre, planning_radius(pp), look, sgt)
     vox = pre.voxel if voxel is None else float(voxel)
+    # a footprint-planned controller sees every reading where it is: the inside projection
+    # moves readings out to the plant's (circumscribed) disc, which is not its outline
+    inside = None if getattr(ctrl, "footprint", None) is not None else FROM_PRESET
     ep = simulate(scn, method=method, seed=seed, solver=solver, controller=ctrl,
                   controller_options=opts, record=record, time_limit=time_limit,
                   stuck_time=pre.stuck_time if stuck_time is None else stuck_time,
-                  voxel=vox, guide=g, preset=pre)
+                  voxel=vox, guide=g, preset=pre, inside_margin=inside)
     ep.options["barn"] = {"world": int(world), "guide": guide, "lookahead": look, "sight": sgt,
                           "voxel": vox, "controller": dict(opts),
                           "recoveries": getattr(ctrl, "recoveries", 0),
+                          "footprint": (None if getattr(ctrl, "footprint", None) is None else
+                                        [list(v) for v in ctrl.footprint.vertices]),
                           "brake": jackal_spec(plant_params, brake).brake_max,
                           "behaviours": [str(b.key()) for b in ctrl.behaviours]}
     return ep
