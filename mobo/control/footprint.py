@@ -139,6 +139,7 @@ class Polygon(Footprint):
     vertices: tuple[tuple[float, float], ...]
     _v: FloatArray = field(init=False, repr=False, compare=False)
     _r: float = field(init=False, repr=False, compare=False)
+    _e: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -154,6 +155,7 @@ class Polygon(Footprint):
             raise ConfigError("footprint.vertices", "must be a convex polygon with an area")
         object.__setattr__(self, "_v", v)
         object.__setattr__(self, "_r", float(np.max(np.hypot(v[:, 0], v[:, 1]))))
+        object.__setattr__(self, "_e", np.roll(v, -1, axis=0) - v)
         object.__setattr__(self, "vertices", tuple(map(tuple, v.tolist())))
         if not bool(self.contains(np.zeros((1, 2)))[0]):
             raise ConfigError("footprint.vertices", "must contain the reference point (0, 0)")
@@ -176,8 +178,13 @@ class Polygon(Footprint):
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Points inside or on the outline (every edge's cross product >= 0)."""
         p = _points(points)
-        a = self._v
-        e = np.roll(a, -1, axis=0) - a
+        a, e = self._v, self._e
+        near = np.einsum("ij,ij->i", p, p) <= (self._r + 1e-9) ** 2
+        if not near.all():  # beyond the circumscribed disc: outside (cheap first test)
+            out = np.zeros(p.shape[0], bool)
+            if near.any():
+                out[near] = self.contains(p[near])
+            return out
         cross = (e[None, :, 0] * (p[:, None, 1] - a[None, :, 1])
                  - e[None, :, 1] * (p[:, None, 0] - a[None, :, 0]))
         return np.asarray((cross >= -1e-12).all(axis=1))
@@ -203,7 +210,7 @@ class Polygon(Footprint):
 
     def _edges(self) -> tuple[FloatArray, FloatArray]:
         a = self._v
-        return a, np.roll(a, -1, axis=0) - a
+        return a, self._e
 
     def _rotation_to_contact(self, centre: FloatArray, sign: FloatArray,
                              pts: FloatArray) -> FloatArray:

@@ -166,9 +166,10 @@ static int polygon_contains(long E, const double *a, double x, double y) {
     return 1;
 }
 
-/* The polygon relative to a rotation centre c: per edge (acx, acy, ex, ey, qa, qb, |ac|^2),
-   and the squared radii of the annulus about c that holds the polygon. */
-typedef struct { double acx, acy, ex, ey, qa, qb, ac2; } edge;
+/* The polygon relative to a rotation centre c: per edge (acx, acy, ex, ey, qa, qb, |ac|^2) and
+   the squared distances from c of its nearest and farthest point (lo2, hi2, with a relative
+   1e-9 guard band), and the squared radii of the annulus about c that holds the polygon. */
+typedef struct { double acx, acy, ex, ey, qa, qb, ac2, lo2, hi2; } edge;
 
 static void edges_about(long E, const double *a, double cx, double cy, edge *g,
                         double *lo2, double *hi2) {
@@ -182,23 +183,46 @@ static void edges_about(long E, const double *a, double cx, double cy, edge *g,
         h->qa = h->ex * h->ex + h->ey * h->ey;
         h->qb = 2.0 * (h->acx * h->ex + h->acy * h->ey);
         h->ac2 = h->acx * h->acx + h->acy * h->acy;
-        if (h->ac2 > hi) hi = h->ac2;
+        double bx = a[2 * f] - cx, by = a[2 * f + 1] - cy;
+        double b2 = bx * bx + by * by;
         double t = -(h->acx * h->ex + h->acy * h->ey) / h->qa;  /* closest point of the edge */
         t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
         double dx = h->acx + t * h->ex, dy = h->acy + t * h->ey;
         double d2 = dx * dx + dy * dy;
+        h->lo2 = d2 * (1.0 - 1e-9);
+        h->hi2 = (h->ac2 > b2 ? h->ac2 : b2) * (1.0 + 1e-9);
+        if (h->ac2 > hi) hi = h->ac2;
         if (d2 < lo) lo = d2;
     }
     *hi2 = hi;
     *lo2 = inside ? 0.0 : lo;
 }
 
+/* A number increasing with the angle of (y, x) over [0, 2 pi): 0..4 by quadrant. */
+static double pseudo_angle(double y, double x) {
+    double p = x / (fabs(x) + fabs(y));  /* in [-1, 1] */
+    return y >= 0.0 ? 1.0 - p : 3.0 + p;
+}
+
+/* The rotation angle [rad] in [0, 2 pi) of (y, x), as numpy's atan2 and mod: an angle within
+   1e-12 of 2 pi is 0 (touching now). */
+static double turn_of(double y, double x) {
+    double ang = fmod(atan2(y, x), TWO_PI);
+    if (ang < 0.0) ang += TWO_PI;
+    if (ang == 0.0) ang = 0.0;
+    if (fabs(ang - TWO_PI) < 1e-12) ang = 0.0;
+    return ang;
+}
+
 /* Rotation [rad] in [0, 2 pi] of the point q (relative to c) about c until it meets an edge;
-   the point turns clockwise for sign > 0 (a left turn of the robot). */
+   the point turns clockwise for sign > 0 (a left turn of the robot). The contacts are
+   compared by their pseudo-angle and only the first is converted (atan2 once); a contact just
+   short of a full turn (within 1e-11 rad, where numpy rounds to 0) is converted at once. */
 static double rotation(long E, const edge *g, double qx, double qy, double sign) {
-    double rho2 = qx * qx + qy * qy, best = TWO_PI;
+    double rho2 = qx * qx + qy * qy, best = 5.0, by = 0.0, bx = 0.0;
     for (long e = 0; e < E; ++e) {
         const edge *h = &g[e];
+        if (rho2 > h->hi2 || rho2 < h->lo2) continue;
         double qc = h->ac2 - rho2;
         double disc = h->qb * h->qb - 4.0 * h->qa * qc;
         if (!(disc >= 0.0)) continue;
@@ -207,16 +231,16 @@ static double rotation(long E, const edge *g, double qx, double qy, double sign)
             double t = (r == 0 ? (-h->qb - root) : (-h->qb + root)) / (2.0 * h->qa);
             if (!(t >= 0.0 && t <= 1.0)) continue;
             double hx = h->acx + t * h->ex, hy = h->acy + t * h->ey;
-            double ccw = atan2(qx * hy - qy * hx, qx * hx + qy * hy);
-            double ang = sign > 0.0 ? -ccw : ccw;
-            ang = fmod(ang, TWO_PI);
-            if (ang < 0.0) ang += TWO_PI;
-            if (ang == 0.0) ang = 0.0;
-            if (fabs(ang - TWO_PI) < 1e-12) ang = 0.0;
-            if (ang < best) best = ang;
+            double cr = qx * hy - qy * hx, dt = qx * hx + qy * hy;
+            double y = sign > 0.0 ? -cr : cr;
+            if (y < 0.0 && dt > 0.0 && -y <= 1e-11 * dt) {
+                if (turn_of(y, dt) == 0.0) return 0.0;
+            }
+            double pa = pseudo_angle(y, dt);
+            if (pa < best) { best = pa; by = y; bx = dt; }
         }
     }
-    return best;
+    return best > 4.0 ? TWO_PI : turn_of(by, bx);
 }
 
 /* Travel [m] along +x before (x, y) meets an edge; INFINITY if never. */
@@ -285,11 +309,13 @@ int mobo_polygon_distance(long K, const double *v, const double *w, long M, cons
         }
         double cy = 1.0 / k, ak = fabs(k), sign = k > 0.0 ? 1.0 : -1.0, lo2, hi2;
         edges_about(E, a, 0.0, cy, g, &lo2, &hi2);
+        hi2 *= 1.0 + 1e-9;
+        lo2 *= 1.0 - 1e-9;
         double d = L;
         for (long m = 0; m < n && s[3 * m] < d; ++m) {
             double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
             double rho2 = qx * qx + qy * qy;
-            if (rho2 > hi2 * (1.0 + 1e-9) || rho2 < lo2 * (1.0 - 1e-9)) continue;
+            if (rho2 > hi2 || rho2 < lo2) continue;
             double ang = rotation(E, g, qx, qy, sign);
             if (ang < TWO_PI) {
                 double e = ang / ak;
@@ -616,6 +642,9 @@ def polygon_kernels() -> tuple[Any, Any] | None:
     Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
     build is remembered (``_state["polygon_error"]``).
     """
+    pair = _state.get("polygon_pair")
+    if pair is not None and enabled():
+        return pair
     p, lg, dbl = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
     dist = _kernel("polygon", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_distance",
                    [lg, p, p, lg, p, lg, p, dbl, dbl, p])
@@ -623,7 +652,10 @@ def polygon_kernels() -> tuple[Any, Any] | None:
         return None
     turn = _kernel("polygon_turn", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_turn",
                    [lg, p, lg, p, dbl, p])
-    return None if turn is None else (dist, turn)
+    if turn is None:
+        return None
+    _state["polygon_pair"] = (dist, turn)
+    return dist, turn
 
 
 def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices: np.ndarray,

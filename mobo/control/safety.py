@@ -209,7 +209,8 @@ class SafetyFilter:
         cap = float(stopping_distance(self.spec.v_max, self.spec)) + 1.0
         return np.asarray(self.footprint.arc_distance(v, omega, points, cap))
 
-    def safe(self, v: Any, omega: Any, points: np.ndarray, free: Any = None) -> Mask:
+    def safe(self, v: Any, omega: Any, points: np.ndarray, free: Any = None,
+             inside: np.ndarray | None = None) -> Mask:
         """The rule on commands (K,): stopping distance within the free arc, turn followable.
 
         Args:
@@ -218,12 +219,14 @@ class SafetyFilter:
             points: known obstacle points (M, 2) in the robot frame [m].
             free: their free arcs [m] if known (exact at least up to the stopping distance),
                 else computed.
+            inside: :meth:`intruders` of ``points`` if known, else computed.
 
         Returns:
             Boolean mask of the broadcast shape of ``v`` and ``omega``.
         """
         v, omega = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
-        inside = self.intruders(points)
+        if inside is None:
+            inside = self.intruders(points)
         if inside.shape[0]:
             free = self._recovery_free(v, omega, points, inside)
         elif free is None:
@@ -274,14 +277,15 @@ class SafetyFilter:
         when they are this outline's (the situation's footprint) and no point intrudes."""
         v, omega = cands.v, cands.omega
         pts = cands.situation.points
-        if cands.situation.footprint != self.footprint or self.intruders(pts).shape[0]:
-            return self.safe(v, omega, pts)
+        inside = self.intruders(pts)
+        if cands.situation.footprint != self.footprint or inside.shape[0]:
+            return self.safe(v, omega, pts, inside=inside)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
         if far.any():
             free = free.copy()
             free[far] = self.free(v[far], omega[far], pts)
-        return self.safe(v, omega, pts, free)
+        return self.safe(v, omega, pts, free, inside)
 
     def project(self, window: Window, v: float, omega: float) -> tuple[float, float]:
         """(v, omega) inside the window, the turn limit applied inside it (:func:`turn_clip`)."""
