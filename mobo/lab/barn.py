@@ -415,6 +415,8 @@ def jackal_spec(params: dict[str, Any] | None = None,
         params: overrides of the preset's ``plant_params``.
         brake: braking deceleration the controller's admissibility test assumes [m/s^2]
             (default: the preset's ``spec.brake_max``; ``None``: the plant's ``accel_max``).
+            The dynamic window's ``accel_max`` is the preset's ``spec.accel_max`` if it has
+            one (what the plant achieves), else the plant's.
         preset: the preset.
 
     """
@@ -422,8 +424,8 @@ def jackal_spec(params: dict[str, Any] | None = None,
     p = {**pre.plant_params, **(params or {})}
     brake_max = pre.spec.get("brake_max") if brake is FROM_PRESET else brake
     return RobotSpec(radius=planning_radius(p), v_max=p["v_max"], omega_max=p["omega_max"],
-                     accel_max=p["accel_max"], alpha_max=p["alpha_max"], period=p["period"],
-                     brake_max=brake_max)
+                     accel_max=pre.spec.get("accel_max", p["accel_max"]),
+                     alpha_max=p["alpha_max"], period=p["period"], brake_max=brake_max)
 
 
 def planning_footprint(params: dict[str, Any] | None = None,

@@ -382,7 +382,7 @@ BARN_JACKAL_RECT = register(Preset(
     behaviours=BARN_JACKAL.behaviours,
     controller={"sensing_range": 3.0, "safety_margin": 0.03, "budget": None},
     plant_params=JACKAL_RECT,
-    spec={"brake_max": 2.0},
+    spec={"brake_max": 2.0, "accel_max": 4.9},
     sensor={"fov": math.radians(270.0), "beams": 720, "max_range": 30.0, "sigma": 0.001},
     guide={"lookahead": 1.5, "sight": 0.02, "hit_range": 3.0},
     inside_margin=0.002, voxel=0.05, recovery=True, stop_on_contact=True,
@@ -391,13 +391,15 @@ BARN_JACKAL_RECT = register(Preset(
                                                                         "stuck_"))},
         "controller.sensing_range": "3 m: the free arcs that matter at 2 m/s (about 1 s "
             "ahead); the laser sees 30 m",
-        "controller.safety_margin": "3 cm over the circumscribed disc, as barn-jackal",
+        "controller.safety_margin": "3 cm around the rectangle (each edge moved out), as "
+            "barn-jackal's 3 cm around its disc",
         "controller.budget": "no wall-clock budget: the same seed gives the same episode",
         "plant_params.length": "the Jackal's footprint 0.42 x 0.33 m: the challenge's "
-            "costmap_common_params.yaml; the controller plans with its circumscribed disc "
-            "(0.267 m; + padding)",
+            "costmap_common_params.yaml; the controller plans the rectangle itself "
+            "(mobo.lab.barn.planning_footprint: Controller(footprint=Polygon.rectangle(...)); "
+            "the peers DWA and VFH+ plan its circumscribed 0.267 m disc)",
         "plant_params.padding": "0 by default; the challenge's costmap pads by 0.1 m "
-            "(plant_params.padding = 0.1: a 0.408 m planning disc)",
+            "(plant_params.padding = 0.1: a 0.62 x 0.53 m box and planned rectangle)",
         "plant_params.v_max": "2.0 m/s: the Jackal's top speed (jackal_control control.yaml, "
             "Clearpath's spec)",
         "plant_params.accel_max": "20 m/s^2 and alpha_max 25 rad/s^2: jackal_control "
@@ -406,6 +408,11 @@ BARN_JACKAL_RECT = register(Preset(
             "commands v >= 0)",
         "spec.brake_max": "2 m/s^2: well under the traction cap, so an admissible arc stays "
             "admissible while braking",
+        "spec.accel_max": "4.9 m/s^2, the pymunk traction cap (0.5 g) the plant's 20 m/s^2 "
+            "ramp cannot exceed: with 20 the window let the controller cut 1 m/s in one period "
+            "the body could not follow (test world 66, seed 1: commanded 0.16 m/s, moving "
+            "0.83 m/s, then a collision); the physical cap, not a tuned number (seen on a "
+            "test-split collision, so reported as such)",
         "sensor.fov": "the challenge's Hokuyo UST-10 (JACKAL_LASER_MODEL=ust10 in its "
             "run.py; jackal_description hokuyo_ust10.urdf.xacro): 270 deg, 720 samples, "
             "0.1-30 m, Gaussian noise stddev 1 mm",
