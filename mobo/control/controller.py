@@ -213,15 +213,9 @@ class Controller:
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
         self.safety_margin = positive("safety_margin", safety_margin, allow_zero=True)
-        #: the outline of the clearance geometry (inflated by the margin; None: the disc)
-        self.footprint = _check_footprint(footprint, self.safety_margin)
-        # the disc the clearance geometry uses: the robot inflated by the safety margin (with
-        # a footprint its circumscribed disc, the NLP's conservative surrogate)
-        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin
-                                                 if self.footprint is None else
-                                                 self.footprint.circumradius)
-        #: the admissibility rule every returned command passes (mobo.control.safety)
-        self.safety = SafetyFilter(self.geometry_spec, self.footprint, margin=self.safety_margin)
+        #: the outline (inflated; None: the disc), the geometry spec, the safety filter
+        self.footprint, self.geometry_spec, self.safety = _geometry(robot, footprint,
+                                                                    self.safety_margin)
         self.sensing_range = positive("sensing_range", sensing_range)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
         if not isinstance(arrival, bool):
@@ -713,14 +707,25 @@ def _check_behaviours(behaviours: list[Behaviour] | None) -> list[Behaviour]:
     return out
 
 
-def _check_footprint(footprint: Footprint | None, margin: float) -> Footprint | None:
-    """The footprint inflated by the safety ``margin`` [m] (``None`` stays ``None``)."""
-    if footprint is None:
-        return None
-    if not isinstance(footprint, Footprint):
+def _geometry(robot: RobotSpec, footprint: Footprint | None,
+              margin: float) -> tuple[Footprint | None, RobotSpec, SafetyFilter]:
+    """The clearance geometry: (outline, geometry spec, safety filter).
+
+    The outline is ``footprint`` inflated by the safety ``margin`` [m] (``None``: the disc);
+    the geometry spec's radius is the robot's plus the margin, or the outline's circumscribed
+    disc (the NLP back ends' conservative surrogate); the filter checks the outline (every
+    returned command passes it, :mod:`mobo.control.safety`).
+
+    Raises:
+        ConfigError: ``footprint`` is not a Footprint.
+    """
+    if footprint is not None and not isinstance(footprint, Footprint):
         raise ConfigError("footprint", f"must be a Footprint (Disc, Polygon) or None, got "
                           f"{type(footprint).__name__}")
-    return footprint.inflated(margin) if margin > 0 else footprint
+    outline = footprint.inflated(margin) if footprint is not None and margin > 0 else footprint
+    spec = dataclasses.replace(robot, radius=robot.radius + margin if outline is None else
+                               outline.circumradius)
+    return outline, spec, SafetyFilter(spec, outline, margin=margin)
 
 
 def _check_faults(faults: FaultModel | None) -> FaultModel | None:

@@ -660,7 +660,7 @@ def polygon_kernels() -> tuple[Any, Any] | None:
 
 def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices: np.ndarray,
                      circumradius: float, max_range: float) -> np.ndarray | None:
-    """Native sweep of a convex polygon along arcs (:meth:`mobo.control.footprint.Polygon.arc_distance`).
+    """Native sweep of a convex polygon along arcs (``Polygon.arc_distance``).
 
     Args:
         v: flat speeds (K,) [m/s].

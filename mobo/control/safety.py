@@ -273,8 +273,11 @@ class SafetyFilter:
         return self.safe(v, omega, pts, free)
 
     def _admissible_outline(self, cands: Candidates) -> Mask:
-        """:meth:`admissible` for a non-disc footprint: the candidates' free arcs are reused
-        when they are this outline's (the situation's footprint) and no point intrudes."""
+        """:meth:`admissible` for a non-disc footprint.
+
+        The candidates' free arcs are reused when they are this outline's (the situation's
+        footprint) and no point intrudes.
+        """
         v, omega = cands.v, cands.omega
         pts = cands.situation.points
         inside = self.intruders(pts)
@@ -330,9 +333,7 @@ class SafetyFilter:
 
 
 def admissible(cands: Candidates) -> Mask:
-    """The safety rule on candidates of the situation's spec (its disc or footprint, its margin).
-
-    Returns the mask (K,).
+    """The safety rule on candidates of the situation's spec, footprint and margin: mask (K,).
 
     ``v T + v^2 / (2 a_brake) <= D(v, omega)`` and, with ``spec.min_turn_radius``,
     ``|omega| r_min <= v`` (:class:`SafetyFilter`).
