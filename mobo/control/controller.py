@@ -23,6 +23,7 @@ from mobo.control.backends.base import Backend, BackendResult, Problem, exact_se
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
+from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.inside import project_inside
@@ -189,6 +190,12 @@ class Controller:
             geometry [m] (default: derived from the speed ramp over one period and range
             noise, :func:`mobo.control.defaults.safety_margin`); the paper uses the bare
             radius (0), which lets arcs graze obstacles within sensor noise.
+        footprint: the robot's outline (:class:`~mobo.control.footprint.Footprint`, e.g.
+            ``Polygon.rectangle(0.42, 0.33)``) the free arcs, the clearance behaviour, the
+            safety filter and the braking command use, inflated by ``safety_margin``;
+            ``None`` (default): the disc of ``robot.radius``. The NLP back ends and the
+            receding horizon plan with its circumscribed disc (a conservative smooth
+            surrogate); the exact stages (grid, pool, polish, filter) decide with the outline.
         window_center: ``"measured"`` (default: the dynamic window is centred on the
             observed v, omega, as in the dynamic window approach) or ``"command"``
             (centred on the previous command; for plants whose measured velocity lags,
@@ -251,6 +258,7 @@ class Controller:
         polish: bool = True,
         window_center: str = "measured",
         safety_margin: float | None = None,
+        footprint: Footprint | None = None,
         budget: float | str | None = "default",
         faults: FaultModel | None = None,
         horizon: int = 1,
@@ -261,7 +269,8 @@ class Controller:
         if not isinstance(robot, RobotSpec):
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
-        self._set_geometry(safety_margin, sensing_range, sensor_range, inside_margin, fov)
+        self._set_geometry(safety_margin, sensing_range, sensor_range, inside_margin, fov,
+                           footprint)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
         self.arrival = _check_arrival(arrival)
         self.polish = bool(polish)
@@ -303,8 +312,8 @@ class Controller:
 
     def _set_geometry(self, safety_margin: float | None, sensing_range: float | None,
                       sensor_range: float | None, inside_margin: float | str | None,
-                      fov: float | None) -> None:
-        """The margin, the inflated disc and its filter, L, the projection and the field of view.
+                      fov: float | None, footprint: Footprint | None) -> None:
+        """The margin, the outline and its filter, L, the projection and the field of view.
 
         Unset (``None``) margin and range are derived from :attr:`robot`
         (:mod:`mobo.control.defaults`).
@@ -315,10 +324,11 @@ class Controller:
         #: readings nearer than this [m] move out to it (None: no projection)
         self.inside_distance = _inside_distance(robot.radius, inside_margin)
         self.fov = _check_fov(fov)
-        # the disc the clearance geometry uses: the robot inflated by the safety margin
-        self.geometry_spec = dataclasses.replace(robot, radius=robot.radius + self.safety_margin)
-        #: the admissibility rule every returned command passes (mobo.control.safety)
-        self.safety = SafetyFilter(self.geometry_spec, margin=self.safety_margin)
+        #: the outline (inflated; None: the disc), the geometry spec (the disc inflated by the
+        #: margin, or the outline's circumscribed disc) and the safety filter every returned
+        #: command passes (mobo.control.safety)
+        self.footprint, self.geometry_spec, self.safety = _geometry(robot, footprint,
+                                                                    self.safety_margin)
         self.sensing_range = (defaults.sensing_range(robot, sensor_range)
                               if sensing_range is None else
                               positive("sensing_range", sensing_range))
@@ -397,19 +407,20 @@ class Controller:
                                          self._prev[0], self._prev[1], self.robot.dead_time)
                 corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
-        spec, margin = self.geometry_spec, self.safety_margin
+        spec, margin, outline = self.geometry_spec, self.safety_margin, self.footprint
         if red.inflation > 0:
             spec = dataclasses.replace(spec, radius=spec.radius + red.inflation)
             margin += red.inflation
+            outline = None if outline is None else outline.inflated(red.inflation)
         s = Situation(red.points, goal, v, omega, self._prev[0], self._prev[1], spec,
-                      self.sensing_range, margin, corridor)
+                      self.sensing_range, margin, corridor, outline)
         return s, dataclasses.replace(red, non_finite=dropped)
 
     def _filter(self, s: Situation) -> SafetyFilter:
         """The safety filter of the cycle's disc: :attr:`safety`, or inflated by a thinning."""
         if s.spec is self.geometry_spec:
             return self.safety
-        return SafetyFilter(s.spec, margin=s.safety_margin)
+        return SafetyFilter(s.spec, s.footprint, margin=s.safety_margin)
 
     def _window(self, s: Situation) -> Window:
         """This cycle's dynamic window, around the measured or the previous command.
@@ -427,7 +438,7 @@ class Controller:
         """The window's turn rate [rad/s] toward the freest direction.
 
         The freest direction is the heading (of 36 around the robot) along which
-        the disc could travel furthest in a straight line; ties go to the smallest
+        the disc (the footprint, turned to that heading) could travel furthest in a straight line; ties go to the smallest
         turn. The turn rate is the window's extreme toward it. With a field of view
         (``fov``), a heading outside it counts as free for at most
         :data:`UNSEEN_CREDIT` radii: unseen is not free. With the inside projection on and
@@ -435,7 +446,7 @@ class Controller:
         the safety filter's recovery disc (the current clearance) instead.
         """
         headings = np.linspace(-np.pi, np.pi, 37)[:-1]
-        free = self._straight_free(s, headings, self.geometry_spec.radius)
+        free = self._straight_free(s, headings, self.geometry_spec.radius, self.footprint)
         if not free.any() and self.inside_distance is not None:
             # a point inside the margin (the projection puts readings inside the body at its
             # edge, inside the margin): every straight line of the inflated disc starts
@@ -452,16 +463,19 @@ class Controller:
         w = window.w_hi if best > 0 else window.w_lo if best < 0 else 0.0
         return float(np.clip(w, window.w_lo, window.w_hi))
 
-    def _straight_free(self, s: Situation, headings: NDArray[np.float64],
-                       radius: float) -> NDArray[np.float64]:
-        """Straight-line free length [m] of a disc of ``radius`` [m] along each heading [rad]."""
+    def _straight_free(self, s: Situation, headings: NDArray[np.float64], radius: float,
+                       outline: Footprint | None = None) -> NDArray[np.float64]:
+        """Straight-line free length [m] along each heading [rad] of a disc of ``radius`` [m]
+        (or of ``outline`` turned to the heading)."""
         c, sn = np.cos(headings), np.sin(headings)
         px, py = s.points[:, 0], s.points[:, 1]
-        return np.array([
-            arc_distance(1.0, 0.0, np.column_stack((ci * px + si * py, -si * px + ci * py)),
-                         radius, self.sensing_range)
-            for ci, si in zip(c, sn, strict=True)
-        ])
+        turned = (np.column_stack((ci * px + si * py, -si * px + ci * py))
+                  for ci, si in zip(c, sn, strict=True))
+        if outline is None:
+            return np.array([arc_distance(1.0, 0.0, p, radius, self.sensing_range)
+                             for p in turned])
+        return np.array([np.asarray(outline.arc_distance(1.0, 0.0, p, self.sensing_range),
+                                    float).reshape(-1)[0] for p in turned])
 
     def _blocked(self, s: Situation, window: Window) -> tuple[float, float]:
         """The best braking command (:meth:`SafetyFilter.brake`), turning toward the freest side.
@@ -951,6 +965,27 @@ def _check_fov(fov: float | None) -> float | None:
     if f > 2.0 * math.pi + 1e-9:
         raise ConfigError("fov", f"must be at most 2 pi rad (360 deg), got {fov!r}")
     return None if f >= 2.0 * math.pi - 1e-9 else f
+
+
+def _geometry(robot: RobotSpec, footprint: Footprint | None,
+              margin: float) -> tuple[Footprint | None, RobotSpec, SafetyFilter]:
+    """The clearance geometry: (outline, geometry spec, safety filter).
+
+    The outline is ``footprint`` inflated by the safety ``margin`` [m] (``None``: the disc);
+    the geometry spec's radius is the robot's plus the margin, or the outline's circumscribed
+    disc (the NLP back ends' conservative surrogate); the filter checks the outline (every
+    returned command passes it, :mod:`mobo.control.safety`).
+
+    Raises:
+        ConfigError: ``footprint`` is not a Footprint.
+    """
+    if footprint is not None and not isinstance(footprint, Footprint):
+        raise ConfigError("footprint", f"must be a Footprint (Disc, Polygon) or None, got "
+                          f"{type(footprint).__name__}")
+    outline = footprint.inflated(margin) if footprint is not None and margin > 0 else footprint
+    spec = dataclasses.replace(robot, radius=robot.radius + margin if outline is None else
+                               outline.circumradius)
+    return outline, spec, SafetyFilter(spec, outline, margin=margin)
 
 
 def _check_faults(faults: FaultModel | None) -> FaultModel | None:

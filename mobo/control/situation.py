@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance
 from mobo.control.trail import Corridor
 from mobo.types import RobotSpec
@@ -41,6 +42,9 @@ class Situation:
         corridor: the robot's own past path in this frame (:mod:`mobo.control.trail`), the
             only space behind it a backward command may enter; ``None``: no backward
             command is admissible.
+        footprint: the outline the free arcs are computed for, inflated by the margin
+            (``None``: the disc of ``spec.radius``; a polygon's ``spec.radius`` is then its
+            circumscribed disc, the NLP back ends' conservative surrogate).
 
     """
 
@@ -54,6 +58,7 @@ class Situation:
     sensing_range: float
     safety_margin: float = 0.0
     corridor: Corridor | None = None
+    footprint: Footprint | None = None
 
     @cached_property
     def theta_target(self) -> float:
@@ -99,8 +104,10 @@ class Candidates:
 
     @cached_property
     def distance(self) -> NDArray[np.float64]:
-        """Exact free arc length D(v, omega) [m], capped at the sensing range (K,)."""
+        """Exact free arc length D(v, omega) [m] of the footprint, capped at the range L (K,)."""
         s = self.situation
+        if s.footprint is not None:
+            return s.footprint.arc_distance(self.v, self.omega, s.points, s.sensing_range)
         return arc_distance(self.v, self.omega, s.points, s.spec.radius, s.sensing_range)
 
 
