@@ -38,6 +38,8 @@ def mutate(data: bytes, op: str, at: int, blob: bytes) -> bytes:
     """One byte-level edit of ``data`` at a position derived from ``at``."""
     i = at % max(1, len(data))
     if op == "flip":
+        if not data:  # an earlier cut emptied it: nothing to flip
+            return data
         return data[:i] + bytes([data[i] ^ (1 << (at % 8))]) + data[i + 1:]
     if op == "delete":
         return data[:i] + data[i + 1 + at % 40:]

@@ -129,7 +129,8 @@ def test_disc_footprint_is_the_disc_path():
 def test_candidates_use_the_situation_footprint():
     """Candidates.distance is the footprint's sweep when the situation carries one."""
     pts = np.array([[0.6, 0.25], [1.0, -0.3]])
-    s = Situation(pts, np.array([2.0, 0.0]), 0.0, 0.0, 0.0, 0.0, SPEC, 2.0, 0.0, RECT)
+    s = Situation(pts, np.array([2.0, 0.0]), 0.0, 0.0, 0.0, 0.0, SPEC, 2.0, 0.0,
+                  footprint=RECT)
     c = Candidates([0.5, 0.5, 0.0], [0.0, 0.8, 1.0], s)
     np.testing.assert_allclose(c.distance, RECT.arc_distance(c.v, c.omega, pts, 2.0))
 

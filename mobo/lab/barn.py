@@ -51,7 +51,7 @@ import numpy as np
 from mobo.control.methods import PAPER_METHODS
 from mobo.exceptions import ConfigError, MoboError
 from mobo.sim.episode import Episode
-from mobo.sim.loop import FROM_PRESET, _FromPreset
+from mobo.sim.loop import FROM_PRESET, _FromPreset, simulate
 from mobo.sim.plants.jackal import JACKAL, planning_radius
 from mobo.sim.presets import BEHAVIOUR_NAMES, Preset, get_preset
 from mobo.sim.stages import KnownMapGuide, decimate
@@ -587,8 +587,6 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
         preset: the preset of the run.
 
     """
-    from mobo.sim.loop import simulate
-
     if guide not in GUIDES:
         raise ConfigError("guide", f"must be one of {', '.join(GUIDES)}, got {guide!r}")
     pre = get_preset(preset)
@@ -601,21 +599,25 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
     sgt = pre.guide.get("sight") if sight is FROM_PRESET else sight
     g = _episode_guide(guide, world, d, pre, planning_radius(pp), look, sgt)
     vox = pre.voxel if voxel is None else float(voxel)
-    # a footprint-planned controller sees every reading where it is: the inside projection
-    # moves readings out to the plant's (circumscribed) disc, which is not its outline
+    # a footprint-planned controller sees every reading where it is (the projection would
+    # move readings out to the plant's circumscribed disc, which is not its outline)
     inside = None if getattr(ctrl, "footprint", None) is not None else FROM_PRESET
     ep = simulate(scn, method=method, seed=seed, solver=solver, controller=ctrl,
                   controller_options=opts, record=record, time_limit=time_limit,
                   stuck_time=pre.stuck_time if stuck_time is None else stuck_time,
                   voxel=vox, guide=g, preset=pre, inside_margin=inside)
     ep.options["barn"] = {"world": int(world), "guide": guide, "lookahead": look, "sight": sgt,
-                          "voxel": vox, "controller": dict(opts),
-                          "recoveries": getattr(ctrl, "recoveries", 0),
-                          "footprint": (None if getattr(ctrl, "footprint", None) is None else
-                                        [list(v) for v in ctrl.footprint.vertices]),
-                          "brake": jackal_spec(plant_params, brake).brake_max,
-                          "behaviours": [str(b.key()) for b in ctrl.behaviours]}
+                          "voxel": vox, "brake": jackal_spec(plant_params, brake).brake_max,
+                          **_controller_record(ctrl, opts)}
     return ep
+
+
+def _controller_record(ctrl: Any, opts: dict[str, Any]) -> dict[str, Any]:
+    """What an episode records of its BARN controller (options, recoveries, outline, ...)."""
+    outline = getattr(ctrl, "footprint", None)
+    return {"controller": dict(opts), "recoveries": getattr(ctrl, "recoveries", 0),
+            "footprint": None if outline is None else [list(v) for v in outline.vertices],
+            "behaviours": [str(b.key()) for b in ctrl.behaviours]}
 
 
 def _episode_guide(guide: str, world: int, data: BarnData, pre: Preset, radius: float,

@@ -435,9 +435,10 @@ BARN_JACKAL_RECT = register(Preset(
         "controller.sensing_range": "3 m: the free arcs that matter at 2 m/s (about 1 s "
             "ahead); the laser sees 30 m (the derived mobo.control.defaults.sensing_range, "
             "2.5 s ahead plus braking, is 6.3 m: twice the points in range per cycle)",
-        "controller.safety_margin": "3 cm around the rectangle (each edge moved out), as "
-            "barn-jackal's 3 cm around its disc (the derived mobo.control.defaults."
-            "safety_margin is 3 cm at the nominal 20 m/s^2, 2 cm at the 4.9 m/s^2 window)",
+        "controller.safety_margin": "derived: mobo.control.defaults.safety_margin at the "
+            "plant's nominal 20 m/s^2 (x (0.05 s)^2 / 2 + 5 mm = 3 cm), around the rectangle "
+            "(each edge moved out), as barn-jackal's 3 cm around its disc; kept at 3 cm with "
+            "the window's 4.9 m/s^2 traction cap (which would derive 2 cm)",
         "controller.budget": "no wall-clock budget: the same seed gives the same episode",
         "plant_params.length": "the Jackal's footprint 0.42 x 0.33 m: the challenge's "
             "costmap_common_params.yaml; the controller plans the rectangle itself "
