@@ -57,7 +57,7 @@ def main() -> None:
     else:
         eps = [(w.scenario, w.world_seed, w.seed) for w in training_worlds(a.worlds)]
     jobs = [(n, ws, s, a.method, h, b) for h in hs for b in bs for n, ws, s in eps]
-    res = list(imap_unordered(one, jobs, a.jobs))
+    res = [r for _, r in imap_unordered(one, jobs, a.jobs)]
     where = "suite" if a.suite else f"{a.worlds} training worlds"
     print(f"{a.method}, cylinder preset, grid, {where}\n")
     print("| T_h [s] | beta [deg] | success | contact | stuck | time to goal [s] | "
