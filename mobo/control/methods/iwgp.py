@@ -123,7 +123,35 @@ def polytope_vertices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
     return np.unique(np.array(out), axis=0) if out else None
 
 
-class IWGP(Method):
+class Satisficing:
+    """The satisficing rule of IWGP's readings (the one home of it).
+
+    With ``satisfice`` on, the previous command is kept while it meets every aspiration level
+    ``g`` (and is admissible), and a command meeting every level has status ``satisficed``.
+    Mixed in before :class:`~mobo.control.methods.base.Method` by :class:`IWGP` and
+    :class:`~mobo.control.methods.scheduled.ScheduledIWGP`.
+    """
+
+    satisfice: bool
+    g: np.ndarray
+
+    @property
+    def may_keep_previous(self) -> bool:
+        """True with the satisficing rule."""
+        return self.satisfice
+
+    def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
+        """The previous command is the nearest satisfactory one if it meets every aspiration."""
+        return self.satisfice and admissible_prev and bool((scores_prev >= self.g).all())
+
+    def status(self, scores: np.ndarray) -> Status:
+        """``SATISFICED`` with the satisficing rule when every aspiration is met (to 1e-9)."""
+        if self.satisfice and bool((scores >= self.g - 1e-9).all()):
+            return Status.SATISFICED
+        return Status.OK
+
+
+class IWGP(Satisficing, Method):
     """Robust interval-weighted goal programming with the satisficing rule.
 
     Args:
@@ -174,21 +202,6 @@ class IWGP(Method):
         tb = self.tiebreak
         return int(idx[lexmin(np.round(loss, 12), lambda: tb(scores, cands) if every
                               else tb(scores, cands)[idx])])
-
-    @property
-    def may_keep_previous(self) -> bool:
-        """True with the satisficing rule."""
-        return self.satisfice
-
-    def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
-        """The previous command is the nearest satisfactory one if it meets every aspiration."""
-        return self.satisfice and admissible_prev and bool((scores_prev >= self.g).all())
-
-    def status(self, scores: np.ndarray) -> Status:
-        """``SATISFICED`` with the satisficing rule when every aspiration is met (to 1e-9)."""
-        if self.satisfice and bool((scores >= self.g - 1e-9).all()):
-            return Status.SATISFICED
-        return Status.OK
 
     def weights(self, scores: np.ndarray, situation: Situation) -> np.ndarray:
         """The maximising weighting at the command; ties broken by the largest shortfall 1 - b."""

@@ -44,10 +44,10 @@ import numpy as np
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.methods.base import METHODS, Method, NLPResult, Program, Run, lexmin
 from mobo.control.methods.goal import TIE_EPS
-from mobo.control.methods.iwgp import SATISFIED_TOL
+from mobo.control.methods.iwgp import SATISFIED_TOL, Satisficing
 from mobo.control.situation import Candidates, Situation, SymbolicCandidate
 from mobo.exceptions import ConfigError
-from mobo.types import Status, positive
+from mobo.types import positive
 
 #: Default time constant tau of the weights' first-order filter [s]. With the paper's
 #: intervals the widest range of a weight in W is 0.5 (clearance), so with T = 0.05 s a
@@ -108,7 +108,7 @@ def project_weights(y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
     return np.clip(y - lam, lo, hi)
 
 
-class ScheduledIWGP(Method):
+class ScheduledIWGP(Satisficing, Method):
     """Goal programming with weights scheduled by the situation inside the intervals.
 
     Args:
@@ -232,21 +232,6 @@ class ScheduledIWGP(Method):
                 loss = np.where(met, 0.0, np.inf)
         tb = self.tiebreak
         return int(idx[lexmin(np.round(loss, 12), lambda: tb(scores, cands)[idx])])
-
-    @property
-    def may_keep_previous(self) -> bool:
-        """True with the satisficing rule."""
-        return self.satisfice
-
-    def keeps_previous(self, scores_prev: np.ndarray, admissible_prev: bool) -> bool:
-        """The previous command is kept if it meets every aspiration (independent of weights)."""
-        return self.satisfice and admissible_prev and bool((scores_prev >= self.g).all())
-
-    def status(self, scores: np.ndarray) -> Status:
-        """``SATISFICED`` with the satisficing rule when every aspiration is met (to 1e-9)."""
-        if self.satisfice and bool((scores >= self.g - 1e-9).all()):
-            return Status.SATISFICED
-        return Status.OK
 
     def weights(self, scores: np.ndarray, situation: Situation) -> np.ndarray:
         """The scheduled weights of this cycle (the same for every command)."""
