@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mobo.control import native
@@ -55,6 +55,9 @@ pts_st = st.lists(st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2)), min_siz
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# a point beside the rectangle but inside its circumscribed disc: the derived inside projection
+# moved it out to the disc and the filter passed a turn whose corner sweeps it (CI, session 5)
+@example(pts=[(0.0, -0.1875)], gx=0.0, gy=0.0, v=1.0, w=2.0, method="weighted", margin=0.0)
 @given(pts=pts_st, gx=st.floats(-2, 2), gy=st.floats(-2, 2), v=st.floats(0, 1.0),
        w=st.floats(-2.0, 2.0), method=st.sampled_from(METHODS),
        margin=st.sampled_from([0.0, 0.03]))

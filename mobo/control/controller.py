@@ -174,7 +174,11 @@ class Controller:
             zero every candidate's clearance); ``"derived"`` (default) is
             :data:`mobo.control.defaults.INSIDE_MARGIN` (0: to the body's edge, where the
             safety filter lets the robot only recede), ``None`` turns it off (the closed
-            loop, which projects in its own stage).
+            loop, which projects in its own stage). With a ``footprint`` other than the disc
+            the derived default is off: ``robot.radius`` is then the outline's circumscribed
+            disc, and a reading between the outline and that disc is a real obstacle beside
+            the robot, not noise (the filter's recovery outline handles points inside the
+            margin).
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
         warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default
             (7, 15)); the NLP searches one cell of it around the best candidate (a trust
@@ -322,13 +326,16 @@ class Controller:
         self.safety_margin = (defaults.safety_margin(robot) if safety_margin is None else
                               positive("safety_margin", safety_margin, allow_zero=True))
         #: readings nearer than this [m] move out to it (None: no projection)
-        self.inside_distance = _inside_distance(robot.radius, inside_margin)
         self.fov = _check_fov(fov)
         #: the outline (inflated; None: the disc), the geometry spec (the disc inflated by the
         #: margin, or the outline's circumscribed disc) and the safety filter every returned
         #: command passes (mobo.control.safety)
         self.footprint, self.geometry_spec, self.safety = _geometry(robot, footprint,
                                                                     self.safety_margin)
+        #: readings nearer than this [m] move out to it (None: no projection; the derived
+        #: default is off for an outline other than the disc: see ``inside_margin``)
+        self.inside_distance = (None if inside_margin == "derived" and not self.safety.is_disc
+                                else _inside_distance(robot.radius, inside_margin))
         self.sensing_range = (defaults.sensing_range(robot, sensor_range)
                               if sensing_range is None else
                               positive("sensing_range", sensing_range))
@@ -438,9 +445,9 @@ class Controller:
         """The window's turn rate [rad/s] toward the freest direction.
 
         The freest direction is the heading (of 36 around the robot) along which
-        the disc (the footprint, turned to that heading) could travel furthest in a straight line; ties go to the smallest
-        turn. The turn rate is the window's extreme toward it. With a field of view
-        (``fov``), a heading outside it counts as free for at most
+        the disc (the footprint, turned to that heading) could travel furthest in a straight
+        line; ties go to the smallest turn. The turn rate is the window's extreme toward it.
+        With a field of view (``fov``), a heading outside it counts as free for at most
         :data:`UNSEEN_CREDIT` radii: unseen is not free. With the inside projection on and
         every heading blocked by a point inside the margin, the headings are ranked with
         the safety filter's recovery disc (the current clearance) instead.
@@ -465,8 +472,10 @@ class Controller:
 
     def _straight_free(self, s: Situation, headings: NDArray[np.float64], radius: float,
                        outline: Footprint | None = None) -> NDArray[np.float64]:
-        """Straight-line free length [m] along each heading [rad] of a disc of ``radius`` [m]
-        (or of ``outline`` turned to the heading)."""
+        """Straight-line free length [m] along each heading [rad].
+
+        Of a disc of ``radius`` [m], or of ``outline`` turned to the heading.
+        """
         c, sn = np.cos(headings), np.sin(headings)
         px, py = s.points[:, 0], s.points[:, 1]
         turned = (np.column_stack((ci * px + si * py, -si * px + ci * py))
