@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from mobo import arc_distance
@@ -51,6 +51,9 @@ def test_thousands_of_random_cases_match_brute_force_to_1mm():
 
 
 @settings(max_examples=300, deadline=None)
+# a point on the boundary dead ahead on an almost straight arc: the first contact rounded
+# below 0 and wrapped to a full turn, D = L instead of 0 (CI's hypothesis draw, session 5)
+@example(v=0.01171875, w=1e-09, x=0.09375, y=1e-09, r=0.09375)
 @given(v=st.floats(0.01, 0.5), w=st.floats(-3, 3), x=st.floats(-1, 1), y=st.floats(-1, 1),
        r=st.floats(0.02, 0.2))
 def test_single_point_property_matches_brute_force(v, w, x, y, r):

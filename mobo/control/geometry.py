@@ -105,8 +105,10 @@ def point_arc_distance(
             / aks,
         )
         start = psi - half
-        # on a circle, a contact interval that wraps past 0 means the start is inside
-        start = np.where(~straight & (start < 0), start + 2.0 * np.pi / aks, start)
+        # on a circle, a contact interval that reaches back past 0 contains the start: the
+        # point touches (or is inside) the disc now, so D = 0 (a start a rounding error below
+        # 0 with the point on the boundary ahead once gave L: CI's hypothesis draw, session 5)
+        start = np.where(~straight & (start < 0), 0.0, start)
         start = np.where(straight & (start < -1e-15), np.inf, start)
         out[hit] = np.clip(start, 0.0, max_range)
     out[x * x + y * y <= r2] = 0.0

@@ -91,7 +91,7 @@ static double point_arc(double k, double x, double y, double r2, double L) {
             double z = ak * root / (2.0 * sqrt(q > 1e-300 ? q : 1e-300));
             double half = 2.0 * asin(z < 1.0 ? z : 1.0) / ak;
             start = psi - half;
-            if (start < 0.0) start = start + TWO_PI / ak;
+            if (start < 0.0) start = 0.0; /* the contact interval contains s = 0: touching */
         }
         out = start < 0.0 ? 0.0 : (start > L ? L : start);
     }
