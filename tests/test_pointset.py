@@ -37,8 +37,9 @@ def _identity(points, spec, sensing_range, horizon=1, cap=POINT_CAP):
 
 
 def _controller(method="iwgp"):
+    # no derived inside projection: these tests check the filter against the raw points
     return Controller(ROBOT, method, "grid", budget=None, safety_margin=MARGIN,
-                      sensing_range=L)
+                      sensing_range=L, inside_margin=None)
 
 
 @st.composite
