@@ -125,7 +125,8 @@ def test_every_status_is_safe_and_in_the_window(pts, gx, gy, v, w, method, fault
 def test_turn_limited_robot_keeps_window_and_turn_limit(pts, v, frac, method):
     """From a followable state, a turn-limited robot keeps both limits and stays safe."""
     w = frac * SNAKY.turn_limit(v)
-    ctrl = Controller(SNAKY, method, "grid", budget=None, window_center="command")
+    ctrl = Controller(SNAKY, method, "grid", budget=None, window_center="command",
+                      inside_margin=None)  # the filter on the raw points
     ctrl.previous = (v, w)
     p = np.array(pts, float).reshape(-1, 2)
     obs = Observation(p, (1.5, 0.5), v, w)
