@@ -81,3 +81,19 @@ def test_snake_plant_publishes_its_gait_turn_radius():
     plant = PLANTS.get("snake")(pymunk.Space())
     assert plant.spec.min_turn_radius == pytest.approx(plant.gait.min_turn_radius)
     assert 0.08 < plant.spec.min_turn_radius < 0.2
+
+
+def test_arrival_cap_keeps_a_followable_turn():
+    """At the goal while turning hard, the arrival cap stops at the slowest followable speed.
+
+    Found by CI's draw: v = 0.125 m/s, omega at the turn limit, goal at the robot. The cap alone
+    (0.1 m/s, the slowest reachable) left no turn of the window followable; the cap now stops at
+    r_min * min|omega| of the window.
+    """
+    v = 0.125
+    ctrl = Controller(SNAKY, "weighted", "grid")
+    ctrl.previous = (v, SNAKY.turn_limit(v))
+    cmd = ctrl.step(Observation(np.zeros((0, 2)), (0.0, 0.0), v, SNAKY.turn_limit(v)))
+    assert cmd.diagnostics["brake_safe"] is True
+    assert abs(cmd.omega) * R_MIN <= cmd.v + 1e-9
+    assert cmd.v < v  # still braking as hard as the turn allows

@@ -31,7 +31,7 @@ from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
 from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.recovery import Recovery, RecoverySettings
-from mobo.control.safety import SafetyFilter, admissible
+from mobo.control.safety import SafetyFilter, admissible, follow_speed
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
 from mobo.exceptions import ConfigError
@@ -433,13 +433,16 @@ class Controller:
         """This cycle's dynamic window, around the measured or the previous command.
 
         With ``arrival`` on, its speeds are capped by :func:`~mobo.control.arrival.arrival_speed`
-        (the robot can still reach the goal rather than circle it).
+        (the robot can still reach the goal rather than circle it), never below the speed at
+        which a robot with ``min_turn_radius`` can still follow a turn of the window
+        (:func:`~mobo.control.safety.follow_speed`).
         """
         centre = (s.v, s.omega) if self.window_center == "measured" else self._prev
         window = Window.around(self.robot, *centre)
         if not self.arrival:
             return window
-        return window.capped(arrival_speed(self.robot, s.goal_distance, s.theta_target))
+        cap = arrival_speed(self.robot, s.goal_distance, s.theta_target)
+        return window.capped(max(cap, follow_speed(self.robot, window)))
 
     def _freest_turn(self, s: Situation, window: Window) -> float:
         """The window's turn rate [rad/s] toward the freest direction.

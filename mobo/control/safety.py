@@ -97,6 +97,17 @@ def follows_turn(v: Any, omega: Any, spec: RobotSpec) -> Mask:
     return np.asarray(np.abs(omega) * spec.min_turn_radius <= speed + TURN_SLACK)
 
 
+def follow_speed(spec: RobotSpec, window: Window) -> float:
+    """The least forward speed [m/s] at which some turn rate of ``window`` is followable.
+
+    ``r_min * min |omega|`` over the window (0 without ``spec.min_turn_radius`` or when the
+    window holds omega = 0). A speed cap below it would leave no followable forward command.
+    """
+    if spec.min_turn_radius is None or window.w_lo <= 0.0 <= window.w_hi:
+        return 0.0
+    return spec.min_turn_radius * min(abs(window.w_lo), abs(window.w_hi))
+
+
 def turn_clip(spec: RobotSpec, window: Window, v: float, omega: float) -> float:
     """``omega`` [rad/s] inside the window and, where the window allows, the turn limit at ``v``.
 
