@@ -349,3 +349,88 @@ def test_study_starts_from_the_untuned_preset():
     assert result.best_trial == 0
     want = start_values(get_preset("cylinder"), "iwgp")
     assert result.best_params == pytest.approx(want)
+
+
+# ----------------------------------------------------------------------------- issue 14 loose ends
+@pytest.mark.parametrize("plant", ["cylinder", "snake"])
+def test_margin_is_bounded_below_by_the_derived_rule(plant):
+    """Every space's safety margin starts at mobo.control.defaults.safety_margin of the plant's
+    spec (never 0), and the sampler's draws stay in it."""
+    from mobo.control.defaults import safety_margin
+    from mobo.lab.tune import plant_spec
+
+    want = safety_margin(plant_spec(get_preset(plant), plant))
+    assert want > 0
+    for method in SPACES:
+        (margin,) = [p for p in space(method, plant) if p.name == "safety_margin"]
+        assert margin.low == want and margin.high > margin.low
+
+
+def test_margin_floor_follows_the_plants_spec():
+    """A plant with a larger speed ramp gets a larger floor (the rule, not a constant):
+    20 m/s^2 over 0.05 s gives 2.5 cm + 5 mm = 3 cm."""
+    import dataclasses
+
+    from mobo.lab.tune import margin_param
+
+    fast = dataclasses.replace(get_preset("cylinder"), spec={"accel_max": 20.0})
+    assert margin_param("cylinder", fast).low == pytest.approx(0.03)
+    assert margin_param("cylinder").low == pytest.approx(0.01)
+
+
+@needs_optuna
+def test_study_never_samples_below_the_margin_floor():
+    """A study's sampled trials (random start-up) all have safety_margin >= the floor."""
+    import optuna
+
+    from mobo.lab.tune import margin_param
+
+    floor = margin_param("cylinder").low
+    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=0))
+    params = space("goal", "cylinder")
+    for _ in range(30):
+        trial = study.ask()
+        values = {p.name: p.suggest(trial) for p in params}
+        study.tell(trial, 0.0)
+        assert values["safety_margin"] >= floor
+
+
+def test_start_values_of_a_derived_preset_are_the_controllers_own():
+    """On the `defaults` preset (no behaviours, no margin, no method options) trial 0 holds
+    what the controller derives: T_h, beta, the margin and the hierarchical tolerance."""
+    from mobo.control import defaults
+    from mobo.lab.tune import plant_spec
+
+    base = get_preset("defaults")
+    spec = plant_spec(base, "cylinder")
+    v = start_values(base, "hierarchical", "cylinder")
+    assert v["heading.horizon"] == defaults.heading_horizon(spec)
+    assert v["heading.beta"] == defaults.HEADING_BETA
+    assert v["safety_margin"] == defaults.safety_margin(spec)
+    assert v["tolerance"] == defaults.method_options("hierarchical")["tolerance"]
+
+
+@pytest.mark.parametrize(("base_name", "plant", "method"), [
+    ("cylinder", "cylinder", "weighted"), ("cylinder", "cylinder", "iwgp-scheduled"),
+    ("snake", "snake", "hierarchical"), ("snake", "snake", "iwgp"),
+    ("defaults", "cylinder", "hierarchical"), ("defaults", "cylinder", "goal")])
+def test_trial_zero_is_the_base_preset_on_a_training_world(base_name, plant, method):
+    """Trial 0's candidate (start_values on the base preset) runs the first training world
+    exactly as `mobo compare` does with the base preset: the same records and, bit for bit,
+    the same poses and commands."""
+    from mobo import simulate
+    from mobo.lab.compare import Job, run_jobs
+
+    base = get_preset(base_name)
+    w = TuneSpec(method, plant, trials=1, episodes=1).worlds[0]
+    pre = candidate(base, method, start_values(base, method, plant), "trial-0")
+    kw = dict(method=method, plant=plant, seed=w.seed, world_seed=w.world_seed, solver="grid",
+              time_limit=3.0, record=False)
+    a, b = simulate(w.scenario, preset=base_name, **kw), simulate(w.scenario, preset=pre, **kw)
+    assert np.array_equal(a.pose, b.pose) and np.array_equal(a.command, b.command)
+    jobs = [Job(w.scenario, method, plant, w.seed, "grid", 3.0,
+                options={"preset": p, "world_seed": w.world_seed}) for p in (base_name, pre)]
+    ra, rb = run_jobs(jobs, 1, progress=False)
+    # the preset's name and hash differ; decision times are wall-clock measurements
+    same = [k for k in ra if not k.startswith(("preset", "decision_ms"))]
+    assert len(same) > 20 and all(ra[k] == rb[k] for k in same)

@@ -1,7 +1,8 @@
 """``mobo tune``: the same tuning budget for every decision method (docs/tuning.md).
 
 One optuna study per method x plant (TPE sampler, seeded) searches the method's own
-parameters (:data:`SPACES`) plus the shared ones (:data:`SHARED`). Every trial runs the same
+parameters (:data:`SPACES`) plus the shared ones (:data:`SHARED`, :func:`margin_param`: the
+safety margin, bounded below by the plant's derived margin). Every trial runs the same
 training episodes (:func:`mobo.lab.splits.training_worlds`: train-tagged scenarios and the
 generator templates at training seeds; the held-out test seeds are refused), so every method
 gets ``trials x episodes`` episodes on the same worlds. A trial's value is :func:`objective`:
@@ -32,6 +33,7 @@ from mobo.exceptions import ConfigError, MissingDependency
 from mobo.lab.compare import Job, run_jobs
 from mobo.lab.splits import TRAIN_SEEDS, World, check_training, training_worlds
 from mobo.sim.presets import BEHAVIOUR_NAMES, Preset, default_preset_name, get_preset
+from mobo.types import RobotSpec
 
 #: Penalty per episode with a contact (on top of the lost success).
 CONTACT_PENALTY = 0.5
@@ -96,12 +98,44 @@ class Space:
     start: Callable[[Mapping[str, Any], Mapping[str, Any]], dict[str, Any]]
 
 
-#: Parameters of every method: heading width beta and horizon T_h, safety margin.
+#: Parameters of every method: heading width beta and horizon T_h (and the safety margin,
+#: whose range depends on the plant: :func:`margin_param`).
 SHARED = (
     Param("heading.beta", math.radians(20.0), math.radians(120.0), unit="rad"),
     Param("heading.horizon", 0.05, 1.0, log=True, unit="s"),
-    Param("safety_margin", 0.0, 0.05, unit="m"),
 )
+#: Upper end of the tuned safety margin [m] (the lower end is the plant's derived margin).
+MARGIN_HIGH = 0.05
+
+
+def plant_spec(base: Preset, plant: str) -> RobotSpec:
+    """The :class:`~mobo.types.RobotSpec` the closed loop's controller gets on ``plant``.
+
+    The plant built with the preset's ``plant_params``, its spec overridden by the preset's
+    ``spec`` (what :func:`mobo.sim.loop.simulate` does; a scenario's own plant params are
+    dropped when the plant is replaced, as a study does).
+    """
+    import pymunk
+
+    from mobo.sim.plants import PLANTS
+
+    robot = PLANTS.get(plant)(pymunk.Space(), pose=(0.0, 0.0, 0.0), **base.plant_params)
+    return dataclasses.replace(robot.spec, **base.spec) if base.spec else robot.spec
+
+
+def margin_param(plant: str, base: Preset | None = None) -> Param:
+    """The tuned safety margin of ``plant`` [m]: from the derived rule up to MARGIN_HIGH.
+
+    The lower bound is :func:`mobo.control.defaults.safety_margin` of the plant's spec under
+    ``base`` (default: the plant's default preset, the study's base), the one home of that
+    rule: a smaller margin lets the filter's arcs graze walls (a tuned 2.7 mm margin gave
+    iwgp-scheduled 5 % held-out contacts, issue 14).
+    """
+    from mobo.control.defaults import safety_margin
+
+    pre = get_preset(default_preset_name(plant)) if base is None else base
+    low = safety_margin(plant_spec(pre, plant))
+    return Param("safety_margin", low, max(MARGIN_HIGH, low), unit="m")
 
 _ASPIRATIONS = tuple(Param(f"{b}.aspiration", 0.1, 0.95) for b in BEHAVIOUR_NAMES)
 #: Priority orders of the hierarchical method (first served first), as ``a>b>c``.
@@ -225,37 +259,45 @@ SPACES: dict[str, Space] = {
 }
 
 
-def start_values(base: Preset, method: str) -> dict[str, Any]:
-    """The parameter values of ``base`` itself for ``method`` (every study's first trial).
+def start_values(base: Preset, method: str, plant: str = "cylinder") -> dict[str, Any]:
+    """The parameter values of ``base`` itself for ``method`` on ``plant`` (trial 0).
 
-    Values outside a parameter's range are clipped into it, so the first trial is the
-    base preset wherever the ranges allow.
+    What the closed loop runs with ``base``: its behaviour tables, or the behaviours the
+    controller derives from the plant's spec when it has none
+    (:func:`mobo.control.defaults.behaviours`); its method options, or the derived ones;
+    its safety margin, or the derived one. Values outside a parameter's range are clipped
+    into it, so the first trial is the base preset wherever the ranges allow.
     """
-    from mobo.control.controller import DEFAULT_SAFETY_MARGIN
+    from mobo.control import defaults
 
-    built = dict(zip(BEHAVIOUR_NAMES, base.make_behaviours(), strict=True))
-    values = SPACES[method].start(built, base.method_options_for(method) or {})
+    spec = plant_spec(base, plant)
+    made = base.make_behaviours() if base.behaviours else defaults.behaviours(spec)
+    built = dict(zip(BEHAVIOUR_NAMES, made, strict=True))
+    opts = base.method_options_for(method)
+    values = SPACES[method].start(built, defaults.method_options(method) if opts is None
+                                  else opts)
     values.update({"heading.beta": built["heading"].beta,
                    "heading.horizon": built["heading"].horizon,
                    "safety_margin": base.controller.get("safety_margin",
-                                                        DEFAULT_SAFETY_MARGIN)})
-    for p in space(method):
+                                                        defaults.safety_margin(spec))})
+    for p in space(method, plant):
         if not p.choices:
             values[p.name] = min(max(float(values[p.name]), p.low), p.high)
     return values
 
 
-def space(method: str) -> tuple[Param, ...]:
-    """Every tuned parameter of ``method``: its own, then :data:`SHARED`.
+def space(method: str, plant: str = "cylinder") -> tuple[Param, ...]:
+    """Every tuned parameter of ``method`` on ``plant``: its own, :data:`SHARED`, the margin.
 
     Raises:
-        ConfigError: a method without a tuning space (the peers, for instance).
+        ConfigError: a method without a tuning space (the peers, for instance), or an
+            unknown plant.
 
     """
     if method not in SPACES:
         raise ConfigError("method", f"no tuning space for {method!r}; tunable: "
                                     f"{', '.join(SPACES)}")
-    return SPACES[method].params + SHARED
+    return SPACES[method].params + SHARED + (margin_param(plant),)
 
 
 def overrides(base: Preset, method: str, values: Mapping[str, Any]) -> dict[str, Any]:
@@ -319,7 +361,7 @@ class TuneSpec:
     worlds: tuple[World, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
-        space(self.method)
+        space(self.method, self.plant)
         for name in ("trials", "episodes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -483,7 +525,7 @@ def tune(spec: TuneSpec, storage: str | None = None, n_jobs: int | None = 1,
     optuna = _optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _study(spec, storage)
-    params = space(spec.method)
+    params = space(spec.method, spec.plant)
 
     def run(trial: Any) -> float:
         values = {p.name: p.suggest(trial) for p in params}
@@ -498,7 +540,7 @@ def tune(spec: TuneSpec, storage: str | None = None, n_jobs: int | None = 1,
     commit = _commit()  # the code the trials run (taken before the first one)
     if not study.trials:  # trial 0: the method's untuned preset, the same start for all
         study.enqueue_trial(start_values(get_preset(default_preset_name(spec.plant)),
-                                         spec.method))
+                                         spec.method, spec.plant))
     remaining = spec.trials - len(_complete(study))
     if remaining > 0:
         study.optimize(run, n_trials=remaining)
