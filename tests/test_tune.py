@@ -434,3 +434,18 @@ def test_trial_zero_is_the_base_preset_on_a_training_world(base_name, plant, met
     # the preset's name and hash differ; decision times are wall-clock measurements
     same = [k for k in ra if not k.startswith(("preset", "decision_ms"))]
     assert len(same) > 20 and all(ra[k] == rb[k] for k in same)
+
+
+@needs_optuna
+def test_resume_under_other_bounds_is_refused(tmp_path):
+    """A stored study whose space had other ranges (e.g. the old margin from 0) is refused,
+    naming the space, rather than continued with trials outside the new bounds."""
+    from mobo.lab.tune import _study
+
+    storage = f"journal:{tmp_path / 'study.log'}"
+    spec = _spec(trials=1)
+    old = {**spec.settings(), "space": {**spec.settings()["space"], "safety_margin": [0, 0.05]}}
+    study = _study(spec, storage)
+    study.set_user_attr("settings", {k: v for k, v in old.items() if k != "trials"})
+    with pytest.raises(ConfigError, match="space"):
+        tune(spec, storage)

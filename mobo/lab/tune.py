@@ -390,7 +390,10 @@ class TuneSpec:
                 "episodes": self.episodes, "seed": self.seed, "solver": self.solver,
                 "time_limit": self.time_limit,
                 "world_seeds": [self.world_seeds.start, self.world_seeds.stop - 1],
-                "worlds": [w.label() for w in self.worlds]}
+                "worlds": [w.label() for w in self.worlds],
+                # the space's ranges: a study stored under other bounds is not continued
+                "space": {p.name: list(p.choices) or [p.low, p.high]
+                          for p in space(self.method, self.plant)}}
 
 
 def objective(records: Sequence[Mapping[str, Any]], limits: Sequence[float]) -> float:
@@ -471,7 +474,7 @@ def _study(spec: TuneSpec, storage: str | None) -> Any:
     if stored is None:
         study.set_user_attr("settings", mine)
     elif stored != mine:
-        diff = sorted(k for k in stored if stored.get(k) != mine.get(k))
+        diff = sorted(k for k in {**stored, **mine} if stored.get(k) != mine.get(k))
         raise ConfigError("storage", f"study {spec.name!r} in {storage} was run with other "
                                      f"settings ({', '.join(diff)}); use another storage "
                                      "or the same settings")
@@ -564,8 +567,9 @@ def _result(spec: TuneSpec, study: Any, best: Any, storage: str | None,
     name = tuned_preset_name(spec.plant, spec.method)
     date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     prov: dict[str, Any] = {
-        **{k: v for k, v in spec.settings().items() if k != "worlds"},
+        **{k: v for k, v in spec.settings().items() if k not in ("worlds", "space")},
         "train_worlds": spec.settings()["worlds"], "budget_episodes": spec.budget,
+        "safety_margin_range": spec.settings()["space"]["safety_margin"],
         "sampler": "optuna TPESampler", "optuna": _optuna().__version__,
         "storage": storage or "memory", "objective": OBJECTIVE,
         "best_value": float(best.value), "best_trial": int(best.number),
