@@ -179,6 +179,16 @@ def test_objective_penalties():
     assert objective(recs, [60.0, 60.0]) == pytest.approx(want)
 
 
+def test_objective_charges_a_failure_the_whole_limit():
+    """A failed episode that ends early (stuck at 10 s) costs as much as one that times out:
+    failing fast is not rewarded; a success still gains by arriving sooner."""
+    stuck = {"success": False, "collided": False, "time_s": 10.0}
+    timeout = {"success": False, "collided": False, "time_s": 60.0}
+    assert objective([stuck], [60.0]) == objective([timeout], [60.0]) == -TIME_PENALTY
+    fast, slow = ({"success": True, "collided": False, "time_s": t} for t in (20.0, 40.0))
+    assert objective([fast], [60.0]) > objective([slow], [60.0])
+
+
 # ----------------------------------------------------------------------------- a study
 def _spec(**kw):
     return TuneSpec("iwgp", "cylinder", **{"trials": 2, "episodes": 2, "solver": "grid",

@@ -37,11 +37,14 @@ from mobo.types import RobotSpec
 
 #: Penalty per episode with a contact (on top of the lost success).
 CONTACT_PENALTY = 0.5
-#: Penalty per episode for its duration, as a fraction of its time limit.
+#: Penalty per episode for its duration, as a fraction of its time limit; a failed episode
+#: is charged the whole limit (a setting that fails fast, stuck at 10 s, is no better than one
+#: that fails at the limit: with time_s the snake's all-failing trials were ranked by how early
+#: they got stuck).
 TIME_PENALTY = 0.1
 #: The objective in words (written into every tuned preset's provenance).
 OBJECTIVE = (f"mean over the trial's episodes of success - {CONTACT_PENALTY} * collided "
-             f"- {TIME_PENALTY} * time_s / time_limit")
+             f"- {TIME_PENALTY} * (time_s if success else time_limit) / time_limit")
 #: Name of ``mobo compare --preset``'s choice of each method's tuned preset.
 TUNED = "tuned"
 
@@ -408,8 +411,10 @@ def objective(records: Sequence[Mapping[str, Any]], limits: Sequence[float]) -> 
         return -math.inf
     total = 0.0
     for r, limit in zip(records, limits, strict=True):
-        total += (float(bool(r["success"])) - CONTACT_PENALTY * float(bool(r["collided"]))
-                  - TIME_PENALTY * float(r["time_s"]) / float(limit))
+        ok = bool(r["success"])
+        spent = float(r["time_s"]) if ok else float(limit)
+        total += (float(ok) - CONTACT_PENALTY * float(bool(r["collided"]))
+                  - TIME_PENALTY * spent / float(limit))
     return total / len(records)
 
 
