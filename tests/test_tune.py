@@ -459,3 +459,19 @@ def test_resume_under_other_bounds_is_refused(tmp_path):
     study.set_user_attr("settings", {k: v for k, v in old.items() if k != "trials"})
     with pytest.raises(ConfigError, match="space"):
         tune(spec, storage)
+
+
+@pytest.mark.parametrize("method", sorted(SPACES))
+def test_tuned_snake_presets_are_shipped_and_picked(method):
+    """Every method has a shipped tuned-snake-<method> on the snake base, with a safety margin
+    at or above the snake's derived floor, and `--preset tuned` with the snake picks it."""
+    from mobo.lab.compare import Job
+    from mobo.lab.tune import margin_param
+    from mobo.sim.preset_files import PRESET_DIR
+
+    name = f"tuned-snake-{method}"
+    data = read_preset_file(PRESET_DIR / f"{name}.toml")
+    assert data["base"] == "snake" and data["provenance"]["plant"] == "snake"
+    assert get_preset(name).controller["safety_margin"] >= margin_param("snake").low
+    (job,) = tuned_jobs([Job("train_posts", method, "snake", 1000)])
+    assert job.options["preset"] == name

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import functools
 import itertools
 import math
 import subprocess
@@ -556,7 +557,10 @@ def tune(spec: TuneSpec, storage: str | None = None, n_jobs: int | None = 1,
     return _result(spec, study, best, storage, commit)
 
 
+@functools.cache
 def _commit() -> str:
+    """HEAD when this process's first study started (the code every later study runs too:
+    a commit made during a long run must not be recorded as the code of its later studies)."""
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"],
