@@ -559,8 +559,11 @@ def tune(spec: TuneSpec, storage: str | None = None, n_jobs: int | None = 1,
 
 @functools.cache
 def _commit() -> str:
-    """HEAD when this process's first study started (the code every later study runs too:
-    a commit made during a long run must not be recorded as the code of its later studies)."""
+    """HEAD when this process's first study started, cached for the process.
+
+    Every later study of the process runs that code too: a commit made during a long run
+    must not be recorded as the code of its later studies.
+    """
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"],
