@@ -265,8 +265,8 @@ def test_tuned_jobs_name_mobo_tune_when_missing():
     """`--preset tuned` without a tuned preset names the mobo tune command to run."""
     from mobo.lab.compare import Job
 
-    with pytest.raises(ConfigError, match="mobo tune --method goal --plant snake"):
-        tuned_jobs([Job("paper_fig5", "goal", "snake", 0)])
+    with pytest.raises(ConfigError, match="mobo tune --method goal --plant jackal"):
+        tuned_jobs([Job("paper_fig5", "goal", "jackal", 0)])
 
 
 def test_preset_file_data_writes_only_known_keys():
