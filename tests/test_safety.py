@@ -6,14 +6,14 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mobo import Controller, Observation, RobotSpec
 from mobo.control.faults import FaultModel
 from mobo.control.footprint import Polygon
 from mobo.control.geometry import arc_distance
-from mobo.control.safety import SafetyFilter, stopping_distance
+from mobo.control.safety import RECOVERY_SLACK, SafetyFilter, stopping_distance
 from mobo.control.window import Window
 from tests.conftest import METHOD_NAMES, ROBOT
 
@@ -36,6 +36,20 @@ def rollout_clear(v: float, w: float, points: np.ndarray, radius: float,
         x, y = np.sin(k * s) / k, (1.0 - np.cos(k * s)) / k
     d = np.hypot(points[None, :, 0] - x[:, None], points[None, :, 1] - y[:, None])
     return bool(d.min() >= radius - 1e-7)
+
+
+def checked_radius(points: np.ndarray, radius: float, margin: float) -> float:
+    """The disc [m] a rollout must keep clear: radius + margin, or the current clearance.
+
+    While a point lies inside the margin the filter lets the robot move along or away from it,
+    never closer (:meth:`SafetyFilter.recovery_radius`), never inside the bare radius.
+    """
+    if points.shape[0] == 0 or margin <= 0:
+        return radius + margin
+    nearest = float(np.hypot(points[:, 0], points[:, 1]).min())
+    if nearest > radius + margin:
+        return radius + margin
+    return max(radius, nearest - RECOVERY_SLACK)
 
 
 @pytest.mark.parametrize("method", METHOD_NAMES)
@@ -99,13 +113,15 @@ pts_st = st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)), max_siz
 @given(pts=pts_st, gx=st.floats(-2, 2), gy=st.floats(-2, 2), v=st.floats(0, 0.3),
        w=st.floats(-1.5, 1.5), method=st.sampled_from(METHOD_NAMES),
        faulty=st.booleans(), margin=st.sampled_from([0.0, 0.02]))
+@example(pts=[(0.0, 0.09375)], gx=0.0, gy=1.0, v=0.0, w=0.0, method="weighted", faulty=False,
+         margin=0.02)  # a point inside the margin at the side: moving along it is allowed
 def test_every_status_is_safe_and_in_the_window(pts, gx, gy, v, w, method, faulty, margin):
     """Random worlds and states: each command is in the window and safe by rollout (any status)."""
     faults = FaultModel(0.5, k=2, seed=3) if faulty else None
     ctrl = Controller(ROBOT, method, "grid", budget=None, safety_margin=margin, faults=faults,
                       inside_margin=None)  # the filter on the raw points
     p = np.array(pts, float).reshape(-1, 2)
-    r = ROBOT.radius + margin
+    r = checked_radius(p, ROBOT.radius, margin)
     obs = Observation(p, (gx, gy), v, w)
     for _ in range(3):
         win = Window.around(ROBOT, obs.v, obs.omega)
