@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from mobo.exceptions import ConfigError
+from mobo.sim import scan_kernels
 from mobo.sim.guide import (
     INFLATED_FACTOR,
     INFLATION_GAIN,
@@ -201,11 +202,30 @@ class OccupancyGrid:
             ``hit_range``), and the cells of the returns within ``hit_range``.
 
         """
+        fast = self._native_scan_cells(sx, sy, ang, r)
+        if fast is not None:
+            return fast
         (hi_, hj), (fi, fj) = self._ray_cells(sx, sy, ang, r)
         ny = self.grid.shape[1]
         hit_codes = np.unique(hi_ * ny + hj)
         free_codes = np.setdiff1d(np.unique(fi * ny + fj), hit_codes, assume_unique=True)
         return free_codes, hit_codes
+
+    def _rays(self, sx: float, sy: float, ang: np.ndarray, r: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, tuple[np.ndarray, np.ndarray]]:
+        """Cosines, sines, free length [m] and sample count of the rays, and the hit cells.
+
+        A ray is sampled every half cell (``step k``, ``k < n``) up to its free length: one
+        cell before its return, or ``hit_range`` with no trusted return.
+        """
+        res = self.grid.resolution
+        hit = np.isfinite(r) & (r <= self.hit_range)
+        free_len = np.where(hit, r - res, np.minimum(np.nan_to_num(r, nan=np.inf),
+                                                     self.hit_range))
+        ca, sa = np.cos(ang), np.sin(ang)
+        n = int(math.ceil(max(float(free_len.max()), 0.0) / (0.5 * res))) + 1
+        hi_, hj, _ = self._cells(sx + r[hit] * ca[hit], sy + r[hit] * sa[hit])
+        return ca, sa, free_len, n, (hi_, hj)
 
     def _ray_cells(self, sx: float, sy: float, ang: np.ndarray,
                    r: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray],
@@ -215,20 +235,31 @@ class OccupancyGrid:
         The samples are every half cell along each ray, up to one cell before its return
         (or up to ``hit_range``); see :meth:`_scan_cells`.
         """
-        res = self.grid.resolution
-        hit = np.isfinite(r) & (r <= self.hit_range)
-        free_len = np.where(hit, r - res, np.minimum(np.nan_to_num(r, nan=np.inf),
-                                                     self.hit_range))
-        ca, sa = np.cos(ang), np.sin(ang)
-        step = 0.5 * res
-        n = int(math.ceil(max(float(free_len.max()), 0.0) / step)) + 1
-        s = step * np.arange(n)
+        ca, sa, free_len, n, hits = self._rays(sx, sy, ang, r)
+        s = 0.5 * self.grid.resolution * np.arange(n)
         along = s[None, :] <= free_len[:, None]
         xs = (sx + ca[:, None] * s[None, :])[along]
         ys = (sy + sa[:, None] * s[None, :])[along]
-        hi_, hj, _ = self._cells(sx + r[hit] * ca[hit], sy + r[hit] * sa[hit])
         fi, fj, _ = self._cells(xs, ys)
-        return (hi_, hj), (fi, fj)
+        return hits, (fi, fj)
+
+    def _native_scan_cells(self, sx: float, sy: float, ang: np.ndarray, r: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`_scan_cells` with the ray samples marked by a C kernel, or ``None``.
+
+        The same cells, bit for bit (:func:`mobo.sim.scan_kernels.ray_masks`: the same
+        expressions on numpy's cosines and sines); ``None`` without the kernel.
+        """
+        ca, sa, free_len, n, (hi_, hj) = self._rays(sx, sy, ang, r)
+        g = self.grid
+        free_mask = scan_kernels.ray_masks(ca, sa, free_len, n, 0.5 * g.resolution, (sx, sy),
+                                           (g.origin[0], g.origin[1]), g.resolution, g.shape)
+        if free_mask is None:
+            return None
+        hit_mask = np.zeros_like(free_mask)
+        hit_mask[hi_ * g.shape[1] + hj] = True
+        free_mask &= ~hit_mask
+        return np.flatnonzero(free_mask), np.flatnonzero(hit_mask)
 
     def _integrate(self, free_codes: np.ndarray, hit_codes: np.ndarray) -> bool:
         """Lower the free cells by ``miss``, raise the hit cells by ``hit`` (clamped).

@@ -56,6 +56,9 @@ class EdtOccupancyGrid(OccupancyGrid):
         Same arguments and the same (sorted, unique, disjoint) codes as
         :meth:`OccupancyGrid._scan_cells <mobo.sim.mapping.OccupancyGrid>`.
         """
+        fast = self._native_scan_cells(sx, sy, ang, r)  # the same cells, marked in C
+        if fast is not None:
+            return fast
         (hi_, hj), (fi, fj) = self._ray_cells(sx, sy, ang, r)
         nx, ny = self.grid.shape
         hit_mask = np.zeros(nx * ny, bool)

@@ -32,6 +32,7 @@ import pymunk
 
 from mobo.exceptions import ConfigError
 from mobo.registry import Registry
+from mobo.sim import scan_kernels
 from mobo.sim.chipmunk import SegmentCaster
 from mobo.sim.plants.base import OBSTACLE_QUERY
 from mobo.types import to_frame
@@ -382,6 +383,9 @@ def _cast_circles(r: np.ndarray, x: float, y: float, d: np.ndarray, circles: np.
         return r
     mx, my, rad = mx[near], my[near], rad[near]
     cc = mx * mx + my * my - rad * rad  # (K,)
+    fast = scan_kernels.cast_circles(r, d, mx, my, cc)  # the same expressions in C
+    if fast is not None:
+        return fast
     b = d[:, :1] * mx + d[:, 1:] * my  # (N, K)
     disc = b * b - cc
     with np.errstate(invalid="ignore"):
