@@ -76,7 +76,7 @@ def test_scan_cells_bit_identical(monkeypatch: pytest.MonkeyPatch, cls, seed: in
 
 
 def test_scan_cells_on_cell_edges(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Samples exactly on cell boundaries (axis-aligned rays from a corner) land where numpy's do."""
+    """Samples exactly on cell boundaries (axis-aligned rays, decimal poses) land as numpy's."""
     grid = OccupancyGrid(GridSpec((0.0, 0.0), 0.05, (80, 80)), hit_range=3.0)
     a = np.array([0.0, math.pi / 2, math.pi, -math.pi / 2, math.pi / 4, 1e-17])
     r = np.array([2.0, np.inf, 1.0, 0.5, 3.0, 2.5])

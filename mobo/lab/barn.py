@@ -63,7 +63,7 @@ __all__ = [
     "barn_record", "barn_scenario", "behaviours", "data_path", "decimate", "jackal_spec",
     "load_barn", "run_episode", "score", "split", "summarise", "table_markdown", "world_guide",
     "world_difficulty", "GUIDE_LABELS", "SCORE_K", "barn_plant", "map_guide",
-    "tercile_markdown",
+    "tercile_markdown", "recovery_margin",
 ]
 
 #: Environment variable naming the BARN data file.
@@ -444,6 +444,25 @@ def planning_footprint(params: dict[str, Any] | None = None,
     return None
 
 
+def recovery_margin(recovery: bool | float) -> float:
+    """The safety margin [m] of a :class:`RecoveryController`'s bare controller.
+
+    A preset's ``recovery`` is ``True`` (margin 0: the bare outline) or a number: that margin
+    (``barn-jackal-rect``: 1 cm, tuned on the train split; with none the bare controller drove
+    at 1.6 m/s past a cylinder seen 2.6 cm away on the 5 cm-decimated scan and touched it).
+
+    Raises:
+        ConfigError: a negative or non-finite margin.
+
+    """
+    if recovery is True or recovery is False:
+        return 0.0
+    m = float(recovery)
+    if not (math.isfinite(m) and m >= 0.0):
+        raise ConfigError("recovery", f"must be true, false or a margin >= 0 [m], got {recovery!r}")
+    return m
+
+
 class RecoveryController:
     """Steer with a bare-radius controller while a reading is inside the main one's safety margin.
 
@@ -513,7 +532,7 @@ def barn_controller(method: str, solver: str, pre: Preset,
                     behaviour_options: dict[str, dict[str, Any]] | None = None,
                     plant_params: dict[str, Any] | None = None,
                     brake: float | None | _FromPreset = FROM_PRESET,
-                    recovery: bool | None = None) -> tuple[Any, dict[str, Any]]:
+                    recovery: bool | float | None = None) -> tuple[Any, dict[str, Any]]:
     """The controller of a BARN run and its options (the preset's, with overrides).
 
     Args:
@@ -525,7 +544,8 @@ def barn_controller(method: str, solver: str, pre: Preset,
         plant_params: overrides of the preset's ``plant_params``.
         brake: braking deceleration [m/s^2] (:func:`jackal_spec`).
         recovery: wrap in a :class:`RecoveryController` (``None``: the preset's ``recovery``);
-            only with a positive safety margin.
+            only with a positive safety margin; a number: the recovery controller's own
+            safety margin [m] (:func:`recovery_margin`).
 
     """
     from mobo.control.catalogue import is_peer, make_controller
@@ -545,8 +565,12 @@ def barn_controller(method: str, solver: str, pre: Preset,
                       footprint=fp, **opts)
     if (pre.recovery if recovery is None else recovery) and \
             float(opts.get("safety_margin", 0.0)) > 0:
+        margin = recovery_margin(pre.recovery if recovery is None else recovery)
+        if margin >= float(opts["safety_margin"]):
+            raise ConfigError("recovery", f"the recovery margin {margin:g} m must be below the "
+                                          f"safety margin {opts['safety_margin']:g} m")
         bare = Controller(spec, method, solver, behaviours=behaviours(behaviour_options, pre),
-                          footprint=fp, **{**opts, "safety_margin": 0.0})
+                          footprint=fp, **{**opts, "safety_margin": margin})
         return RecoveryController(ctrl, bare), opts
     return ctrl, opts
 
@@ -557,7 +581,7 @@ def run_episode(world: int, method: str = "iwgp", guide: str = "astar", seed: in
                 behaviour_options: dict[str, dict[str, Any]] | None = None,
                 plant_params: dict[str, Any] | None = None,
                 lookahead: float | None = None, sight: float | None | _FromPreset = FROM_PRESET,
-                voxel: float | None = None, recovery: bool | None = None,
+                voxel: float | None = None, recovery: bool | float | None = None,
                 brake: float | None | _FromPreset = FROM_PRESET,
                 time_limit: float = TIME_LIMIT, stuck_time: float | None = None,
                 record: bool = False, preset: str | Preset = PRESET) -> Episode:

@@ -67,7 +67,8 @@ class Preset:
             (``None``: no projection).
         voxel: decimation cell of the readings [m] (0: no decimation).
         recovery: a bare-radius controller steers while a reading is inside the safety
-            margin (benchmarks that build their controller read it).
+            margin (benchmarks that build their controller read it); a number: the bare
+            controller's own margin [m] (``True``: 0).
         stop_on_contact: the first contact ends the episode.
         stuck_time: window of the stuck test [s] (0 disables it).
         stuck_distance: radius of the stuck test [m].
@@ -88,7 +89,7 @@ class Preset:
     guide: Mapping[str, Any] = field(default_factory=dict)
     inside_margin: float | None = 0.01
     voxel: float = 0.0
-    recovery: bool = False
+    recovery: bool | float = False
     stop_on_contact: bool = False
     stuck_time: float = STUCK_TIME
     stuck_distance: float = STUCK_DISTANCE
@@ -428,7 +429,7 @@ BARN_JACKAL_RECT = register(Preset(
     spec={"brake_max": 2.0, "accel_max": 4.9},
     sensor={"fov": math.radians(270.0), "beams": 720, "max_range": 30.0, "sigma": 0.001},
     guide={"lookahead": 1.5, "sight": 0.02, "hit_range": 3.0},
-    inside_margin=0.002, voxel=0.05, recovery=True, stop_on_contact=True,
+    inside_margin=0.002, voxel=0.05, recovery=0.01, stop_on_contact=True,
     notes={
         **{k: v for k, v in BARN_JACKAL.notes.items() if k.startswith(("behaviours.",
                                                                         "stuck_"))},
@@ -467,7 +468,11 @@ BARN_JACKAL_RECT = register(Preset(
         "guide.lookahead": "as barn-jackal", "guide.sight": "as barn-jackal",
         "inside_margin": "as barn-jackal", "voxel": "as barn-jackal: 720 beams decimated "
             "to one reading per 5 cm cell",
-        "recovery": "as barn-jackal", "stop_on_contact": "the protocol",
+        "recovery": "as barn-jackal, with a 1 cm margin for the recovery controller (tuned on "
+            "the train split, reactive IWGP, 50 worlds i % 5 == 1, seed 0: margin 0 gave 42 "
+            "successes and 1 collision (world 121: the bare outline passed a cylinder at 1.6 m/s "
+            "seen 2.6 cm away on the 5 cm-decimated scan), 1 cm 43 and none)",
+        "stop_on_contact": "the protocol",
     },
 ))
 
