@@ -162,6 +162,47 @@ def real_array(name: str, value: Any) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True)
+class TrailingBody:
+    """A body that trails the reference point: ``len(widths)`` stretches of ``step`` [m].
+
+    The snake's body behind its head (docs/formulation.md, "Body"): the stretch ``b`` metres of
+    path behind the reference point lies within ``widths[floor(b / step)]`` of the path the
+    reference point travelled (:mod:`mobo.control.body` builds the envelope and its sweep).
+
+    Args:
+        widths: half-width [m] of each stretch's envelope, head first: how far the body's
+            outline strays from the head's past path there (its deviation plus its own
+            half-width). Made non-decreasing toward the tail.
+        step: length [m] of a stretch (e.g. a link).
+
+    """
+
+    widths: tuple[float, ...]
+    step: float
+
+    def __post_init__(self) -> None:
+        try:
+            w = [positive("body.widths", x) for x in self.widths]
+        except TypeError as e:
+            raise ConfigError("body.widths", f"must be numbers > 0, got {self.widths!r}") from e
+        if not w:
+            raise ConfigError("body.widths", "must hold at least one width")
+        object.__setattr__(self, "widths", tuple(np.maximum.accumulate(w).tolist()))
+        object.__setattr__(self, "step", positive("body.step", self.step))
+
+    @property
+    def length(self) -> float:
+        """Length [m] of the body behind the reference point."""
+        return self.step * len(self.widths)
+
+    def reach(self, d: ArrayLike) -> NDArray[np.float64]:
+        """Least back distance [m] whose stretch is at least ``d`` [m] wide (inf: none)."""
+        w = np.asarray(self.widths)
+        j = np.searchsorted(w, np.asarray(d, float), side="left")
+        return np.asarray(np.where(j < w.size, j * self.step, np.inf))
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """Kinematic limits of a differential-drive-like robot seen as a disc.
 
@@ -189,6 +230,10 @@ class RobotSpec:
             admissible only along the path the robot came (its odometry trail: what is
             behind a forward-looking sensor is known free only where the robot has been;
             docs/formulation.md, "Reversing"); the turn limit applies to ``|v|``.
+        body: the body behind the reference point (a :class:`TrailingBody` or a mapping of
+            its fields): forward commands must also keep its envelope, which trails along the
+            robot's past path, clear of the known points (:mod:`mobo.control.body`; needs the
+            trail a reversing robot keeps). ``None`` (default): the robot is its disc.
 
     """
 
@@ -202,6 +247,7 @@ class RobotSpec:
     min_turn_radius: float | None = None
     dead_time: float = 0.0
     v_min: float = 0.0
+    body: TrailingBody | None = None
 
     def __post_init__(self) -> None:
         for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
@@ -218,6 +264,7 @@ class RobotSpec:
             raise ConfigError("v_min", f"must be <= 0 (the fastest backward speed, as a "
                               f"negative number), got {self.v_min!r}")
         object.__setattr__(self, "v_min", v_min if v_min < 0 else 0.0)
+        object.__setattr__(self, "body", _as_body(self.body))
 
     def turn_limit(self, v: float) -> float:
         """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``|v| / min_turn_radius`` if smaller.
@@ -237,6 +284,19 @@ class RobotSpec:
     def a_brake(self) -> float:
         """Braking deceleration for the admissibility test [m/s^2]."""
         return self.brake_max if self.brake_max is not None else self.accel_max
+
+
+def _as_body(body: Any) -> TrailingBody | None:
+    """``body`` as a :class:`TrailingBody` (a mapping of its fields accepted) or ``None``."""
+    if body is None or isinstance(body, TrailingBody):
+        return body
+    if isinstance(body, dict):
+        try:
+            return TrailingBody(tuple(body["widths"]), body["step"])
+        except (KeyError, TypeError) as e:
+            raise ConfigError("body", f"needs 'widths' (numbers) and 'step', got {body!r}") from e
+    raise ConfigError("body", f"must be a TrailingBody, a mapping or None, got "
+                      f"{type(body).__name__}")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,9 @@ Backing up (``v < 0``, a spec with ``v_min < 0``): the stopping distance is that
 along the backward arc (exact, :func:`mobo.control.geometry.arc_distance`), the turn limit
 ``|omega| r_min <= |v|``, and the reference point must stay near the robot's own past path
 over the stopping path (:class:`mobo.control.trail.Corridor`: behind a forward-looking sensor
-only where the robot has been is known free). Polygon outlines are checked forward only: a
+only where the robot has been is known free). With ``spec.body`` (a body that trails the
+reference point, the snake's), a forward command's stopping path must also stay within the
+free advance of the body's envelope (:func:`mobo.control.body.body_admits`). Polygon outlines are checked forward only: a
 backward command of a non-disc outline is never admissible.
 
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
@@ -38,6 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mobo.control.body import body_admits
 from mobo.control.footprint import Disc, Footprint
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.types import RobotSpec
@@ -262,6 +265,8 @@ class SafetyFilter:
             ok &= self._turn_in_place_ok(v, omega, points, inside)
         if (v < 0).any():
             ok &= self.behind_ok(v, omega, stop, corridor)
+        if self.spec.body is not None:  # the trailing body's envelope (mobo.control.body)
+            ok &= body_admits(self.spec.body, corridor, points, v, stop)
         return np.asarray(ok, bool)
 
     def behind_ok(self, v: np.ndarray, omega: np.ndarray, stop: np.ndarray,

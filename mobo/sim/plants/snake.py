@@ -73,6 +73,17 @@ _group_counter = [0x5A4E0000]
 DEAD_TIME = 0.7
 
 
+#: Envelope of the default snake's body about its head's past path (``RobotSpec.body``,
+#: :class:`mobo.types.TrailingBody`, one width per 0.10 m link, head first) [m]: the largest
+#: distance of each link's end joints from the path the head tip travelled (frame "head"),
+#: plus the link's 0.025 m half-width. Measured open loop, 3 s after the start, on 40 s of
+#: each of: straight at v_max; steady turns 0.3, 0.6 and 0.69 rad/s; S-curves switching
+#: +-0.6 rad/s every 4 s and +-0.69 every 2 s; 40 random (v, omega) held 1 s each
+#: (``python solvers/snake_body.py``). The head link strays 10 cm (its rear joint), the tail
+#: 29 cm (in hard alternating turns the rear links cut inside the head's path).
+BODY_WIDTHS = (0.127, 0.148, 0.148, 0.155, 0.184, 0.198, 0.223, 0.235, 0.288, 0.316)
+
+
 #: Most links of a snake. Each link is a pymunk body, a segment shape, a pivot and a motor:
 #: about 10 kB (1000 links: 9 MB resident, 3.8 MB of Python heap, measured), so memory stays
 #: far below 1 GiB; the bound is time: a 5 ms physics substep takes about 1.8 ms at 1000
