@@ -230,6 +230,11 @@ class RobotSpec:
             admissible only along the path the robot came (its odometry trail: what is
             behind a forward-looking sensor is known free only where the robot has been;
             docs/formulation.md, "Reversing"); the turn limit applies to ``|v|``.
+        turn_lag: the turn-rate lag measured at several speeds, ``((v [m/s], lag [s]), ...)``
+            (speeds increasing, lags >= 0; e.g. the first-order time constants of
+            ``mobo.sim.plants.calibration.identify_turn_lag``): the controller then predicts
+            the pose :meth:`lag` of the previous command's speed ahead instead of
+            ``dead_time``. ``None`` (default): the single ``dead_time``.
         body: the body behind the reference point (a :class:`TrailingBody` or a mapping of
             its fields): forward commands must also keep its envelope, which trails along the
             robot's past path, clear of the known points (:mod:`mobo.control.body`; needs the
@@ -248,6 +253,7 @@ class RobotSpec:
     dead_time: float = 0.0
     v_min: float = 0.0
     body: TrailingBody | None = None
+    turn_lag: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("radius", "v_max", "omega_max", "accel_max", "alpha_max", "period"):
@@ -265,6 +271,17 @@ class RobotSpec:
                               f"negative number), got {self.v_min!r}")
         object.__setattr__(self, "v_min", v_min if v_min < 0 else 0.0)
         object.__setattr__(self, "body", _as_body(self.body))
+        object.__setattr__(self, "turn_lag", _as_lag_table(self.turn_lag))
+
+    def lag(self, v: float) -> float:
+        """The turn-rate lag [s] at speed ``v`` [m/s]: ``turn_lag`` interpolated, else ``dead_time``.
+
+        Linear in ``v`` between the table's speeds, its end values beyond them.
+        """
+        if self.turn_lag is None:
+            return self.dead_time
+        speeds, lags = zip(*self.turn_lag, strict=True)
+        return float(np.interp(float(v), speeds, lags))
 
     def turn_limit(self, v: float) -> float:
         """Largest |omega| [rad/s] at speed ``v`` [m/s]: ``|v| / min_turn_radius`` if smaller.
@@ -284,6 +301,20 @@ class RobotSpec:
     def a_brake(self) -> float:
         """Braking deceleration for the admissibility test [m/s^2]."""
         return self.brake_max if self.brake_max is not None else self.accel_max
+
+
+def _as_lag_table(table: Any) -> tuple[tuple[float, float], ...] | None:
+    """``table`` as ((speed [m/s], lag [s]), ...), speeds increasing, or ``None``."""
+    if table is None:
+        return None
+    try:
+        rows = tuple((number("turn_lag", v), positive("turn_lag", lag, allow_zero=True))
+                     for v, lag in table)
+    except (TypeError, ValueError) as e:
+        raise ConfigError("turn_lag", f"must be (speed, lag) pairs, got {table!r}") from e
+    if not rows or any(b[0] <= a[0] for a, b in zip(rows, rows[1:], strict=False)):
+        raise ConfigError("turn_lag", f"needs >= 1 pair with increasing speeds, got {table!r}")
+    return rows
 
 
 def _as_body(body: Any) -> TrailingBody | None:

@@ -406,12 +406,12 @@ class Controller:
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
             v, omega, _as_pose(obs.pose), self._prev[0])
-        if self.robot.dead_time > 0:
-            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
-                                      self.robot.dead_time)
+        lag = self.robot.lag(self._prev[0])  # dead_time, or turn_lag at the command's speed
+        if lag > 0:
+            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1], lag)
             if corridor is not None and corridor.segments.shape[0]:
                 trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
-                                         self._prev[0], self._prev[1], self.robot.dead_time)
+                                         self._prev[0], self._prev[1], lag)
                 corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
         spec, margin, outline = self.geometry_spec, self.safety_margin, self.footprint

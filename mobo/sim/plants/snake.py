@@ -84,6 +84,15 @@ DEAD_TIME = 0.7
 BODY_WIDTHS = (0.127, 0.148, 0.148, 0.155, 0.184, 0.198, 0.223, 0.235, 0.288, 0.316)
 
 
+#: The turn-rate lag of the default snake at several speeds, ((v [m/s], lag [s]), ...), for
+#: ``RobotSpec.turn_lag``: the first-order time constants ``identify_turn_lag`` fits
+#: (docs/plants.md, "Turn-rate lag"; the two forward steps at a speed averaged): 0.69 s at
+#: 0.08 m/s, 0.55 s at 0.15 m/s, 0.415 s at 0.22 m/s, the reverse gait 0.10 s at -0.15 m/s;
+#: from a standstill the slow end (the gait starts at low frequency).
+TURN_LAG = ((-0.15, 0.10), (-0.01, 0.10), (0.0, 0.69), (0.08, 0.69), (0.15, 0.55),
+            (0.22, 0.415))
+
+
 #: Most links of a snake. Each link is a pymunk body, a segment shape, a pivot and a motor:
 #: about 10 kB (1000 links: 9 MB resident, 3.8 MB of Python heap, measured), so memory stays
 #: far below 1 GiB; the bound is time: a 5 ms physics substep takes about 1.8 ms at 1000
