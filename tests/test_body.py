@@ -127,3 +127,45 @@ def test_the_snake_plant_stays_in_its_shipped_envelope():
         worst = max(worst, float((d.min(axis=1) - body.widths[-1]).max()))
         assert env.inside(local).all(), f"a joint left the envelope at t = {k * 0.05:.2f} s"
     assert worst < 0
+
+
+def test_seen_points_outlive_the_observation_in_the_trail_frame():
+    """A point given once stays at its place as the robot moves on; one per cell; bounded."""
+    from mobo.control.body import SeenPoints
+
+    seen = SeenPoints(cell=0.03, keep=1.0, max_points=5)
+    c = _straight_corridor()
+    out = seen.remember(c, np.array([[0.2, 0.3], [0.201, 0.301]]), (0.0, 0.0, 0.0), (0, 0), 0)
+    assert out.seen.shape == (1, 2) and np.allclose(out.seen, (0.2, 0.3))
+    out = seen.remember(c, np.zeros((0, 2)), (0.5, 0.0, 0.0), (0, 0), 0)
+    assert np.allclose(out.seen, (-0.3, 0.3))  # the robot moved 0.5 m ahead
+    out = seen.remember(c, np.zeros((0, 2)), (1.5, 0.0, 0.0), (0, 0), 0)
+    assert out.seen.shape == (0, 2)  # beyond keep
+    many = np.column_stack((np.linspace(0.1, 0.9, 20), np.zeros(20)))
+    assert seen.remember(c, many, (0.0, 0.0, 0.0), (0, 0), 0).seen.shape == (5, 2)
+
+
+def test_a_controller_with_a_body_stops_before_its_tail_reaches_a_remembered_post():
+    """A post seen ahead, passed by the head, later blocks a forward command as the tail nears."""
+    from mobo.control.controller import Controller
+    from mobo.types import Observation
+
+    body = TrailingBody((0.12,) * 5 + (0.3,) * 5, 0.1)
+    spec = RobotSpec(0.1, 0.3, 1.0, 0.5, 3.0, v_min=-0.2, body=body)
+    free_spec = RobotSpec(0.1, 0.3, 1.0, 0.5, 3.0, v_min=-0.2)
+    post = np.array([1.2, 0.25])  # world; 0.25 m beside the straight path
+    cmds = {}
+    for name, s in (("body", spec), ("disc", free_spec)):
+        ctrl = Controller(s, "weighted", "grid", budget=None)
+        x, out, v = 0.0, [], 0.0
+        for _ in range(200):
+            rel = post - (x, 0.0)
+            pts = rel[None, :] if 0.0 < rel[0] < 0.8 else np.zeros((0, 2))
+            cmd = ctrl.step(Observation(pts, (5.0 - x, 0.0), v=v, omega=0.0,
+                                        pose=(x, 0.0, 0.0)))
+            out.append(cmd.v)
+            v = cmd.v
+            x += max(cmd.v, 0.0) * s.period
+        cmds[name] = (x, out)
+    assert cmds["disc"][0] > cmds["body"][0]  # the disc drives on past the post
+    assert 1.4 < cmds["body"][0] < 1.6  # stopped as the 0.3 m stretch (0.5 m back) nears it

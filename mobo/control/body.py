@@ -36,13 +36,14 @@ Backward commands are not this module's business (they stay on the trail,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mobo.types import TrailingBody
+from mobo.control.geometry import arc_pose
+from mobo.types import Pose, TrailingBody, to_frame
 
 if TYPE_CHECKING:  # only read
     from mobo.control.trail import Corridor
@@ -194,7 +195,8 @@ def body_admits(body: TrailingBody, corridor: Corridor | None, points: FloatArra
     Args:
         body: the body model.
         corridor: the robot's past path (``None``: the body lies straight behind).
-        points: known obstacle points (M, 2) in the robot frame [m].
+        points: known obstacle points (M, 2) in the robot frame [m]; the corridor's ``seen``
+            points (:class:`SeenPoints`) are checked too.
         v: speeds (K,) [m/s].
         stop: their stopping path lengths (K,) [m].
 
@@ -205,6 +207,8 @@ def body_admits(body: TrailingBody, corridor: Corridor | None, points: FloatArra
     ok = np.ones(v.shape, bool)
     fwd = v > 0
     pts = np.asarray(points, float).reshape(-1, 2)
+    if corridor is not None and corridor.seen is not None:  # what the controller kept
+        pts = np.concatenate((pts, corridor.seen))
     if not fwd.any() or pts.shape[0] == 0:
         return ok
     near = np.einsum("ij,ij->i", pts, pts) <= (body.length + max(body.widths)) ** 2
@@ -216,3 +220,72 @@ def body_admits(body: TrailingBody, corridor: Corridor | None, points: FloatArra
     if free.size:
         ok[fwd] = np.asarray(stop, float)[fwd] <= float(free.min())
     return ok
+
+
+@dataclass
+class SeenPoints:
+    """The obstacle points the controller has been given, kept for the body's envelope.
+
+    The closed loop's obstacle memory forgets a return after a few seconds; a 1 m snake takes
+    longer than that to pull its body past it. The controller therefore keeps, in its trail's
+    frame (odometry: ``Observation.pose`` or dead reckoning), every point it was given within
+    ``keep`` [m] of the robot, one per ``cell`` [m] (the newest), at most ``max_points`` (the
+    nearest), and gives them to the envelope check only (:func:`body_admits`), never to the
+    head's disc, the behaviours or the methods.
+
+    Args:
+        cell: one point per ``cell`` x ``cell`` square [m].
+        keep: points farther than this from the robot are dropped [m].
+        max_points: most points kept.
+
+    """
+
+    cell: float = 0.03
+    keep: float = 1.6
+    max_points: int = 400
+    _xy: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every point."""
+        self._xy = np.zeros((0, 2))
+
+    def remember(self, corridor: Corridor, points: FloatArray, pose: Pose,
+                 command: tuple[float, float], lag: float) -> Corridor:
+        """Add this cycle's points; the corridor with every kept point (``seen``) in its frame.
+
+        Args:
+            corridor: the cycle's corridor (in the frame ``lag`` [s] ahead when ``lag > 0``).
+            points: the cycle's points (M, 2) [m], in the same frame as ``corridor``.
+            pose: the trail's odometry pose of the robot now (x [m], y [m], heading [rad]).
+            command: the previous command (v [m/s], omega [rad/s]) the prediction follows.
+            lag: the prediction time [s] of this cycle (0: none).
+        """
+        frame = _ahead(pose, command, lag)
+        pts = np.asarray(points, float).reshape(-1, 2)
+        c, s = math.cos(frame[2]), math.sin(frame[2])
+        world = np.column_stack((frame[0] + c * pts[:, 0] - s * pts[:, 1],
+                                 frame[1] + s * pts[:, 0] + c * pts[:, 1]))
+        xy = np.concatenate((world, self._xy))  # newest first: unique keeps the first
+        _, first = np.unique(np.floor(xy / self.cell), axis=0, return_index=True)
+        xy = xy[np.sort(first)]
+        d2 = (xy[:, 0] - pose[0]) ** 2 + (xy[:, 1] - pose[1]) ** 2
+        xy = xy[d2 <= self.keep ** 2]
+        if xy.shape[0] > self.max_points:
+            d2 = (xy[:, 0] - pose[0]) ** 2 + (xy[:, 1] - pose[1]) ** 2
+            xy = xy[np.sort(np.argsort(d2, kind="stable")[:self.max_points])]
+        self._xy = xy
+        return replace(corridor, seen=to_frame(xy, frame))
+
+
+def _ahead(pose: Pose, command: tuple[float, float], lag: float) -> Pose:
+    """The pose ``lag`` [s] ahead along ``command`` (the controller's predicted frame)."""
+    if lag <= 0:
+        return (float(pose[0]), float(pose[1]), float(pose[2]))
+    v = float(command[0])
+    dx, dy, dth = (float(a) for a in arc_pose(v if v < 0 else max(v, 0.0),
+                                               float(command[1]), lag))
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return (pose[0] + c * dx - s * dy, pose[1] + s * dx + c * dy, pose[2] + dth)

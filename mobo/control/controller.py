@@ -23,6 +23,7 @@ from mobo.control.backends.base import Backend, BackendResult, Problem, exact_se
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
+from mobo.control.body import SeenPoints
 from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
@@ -365,6 +366,7 @@ class Controller:
             self.faults.reset()
         if self.recovery is not None:
             self.recovery.reset()
+        self._seen = SeenPoints()  # what a trailing body's envelope checks (mobo.control.body)
         for engine in self._engines.values():
             engine.reset()
 
@@ -413,6 +415,10 @@ class Controller:
                 trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
                                          self._prev[0], self._prev[1], lag)
                 corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
+        if corridor is not None and self.robot.body is not None:  # points for the body
+            assert self.recovery is not None
+            corridor = self._seen.remember(corridor, pts, self.recovery.trail.pose, self._prev,
+                                           lag)
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
         spec, margin, outline = self.geometry_spec, self.safety_margin, self.footprint
         if red.inflation > 0:

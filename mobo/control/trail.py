@@ -50,11 +50,14 @@ class Corridor:
     Args:
         segments: the trail's segments (S, 2, 2) [m] (start and end points), oldest first.
         tolerance: largest distance [m] of the reference point from the trail while backing up.
+        seen: obstacle points (P, 2) [m] the controller kept for a trailing body's envelope
+            (:class:`mobo.control.body.SeenPoints`), or ``None``.
 
     """
 
     segments: NDArray[np.float64]
     tolerance: float
+    seen: NDArray[np.float64] | None = None
 
     def admits(self, v: np.ndarray, omega: np.ndarray, stop: np.ndarray) -> Mask:
         """Which commands keep the reference point near the trail over their stopping path.
