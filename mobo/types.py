@@ -274,7 +274,7 @@ class RobotSpec:
         object.__setattr__(self, "turn_lag", _as_lag_table(self.turn_lag))
 
     def lag(self, v: float) -> float:
-        """The turn-rate lag [s] at speed ``v`` [m/s]: ``turn_lag`` interpolated, else ``dead_time``.
+        """The turn-rate lag [s] at speed ``v`` [m/s]: ``turn_lag`` interpolated, or ``dead_time``.
 
         Linear in ``v`` between the table's speeds, its end values beyond them.
         """

@@ -4,9 +4,10 @@ A snake-like robot is planned through its head (the reference point and the sens
 of its body follows the path the head travelled, **follow-the-leader**, but not exactly: in
 turns the rear links cut inside the head's path and the gait swings them sideways. The
 controller knows the body only from what a user gives it: the body's length and a measured
-bound on how far each stretch of it strays from the head's past path (:class:`TrailingBody`,
-``RobotSpec.body``, :class:`mobo.types.TrailingBody`), and the head's past path itself (the odometry trail the controller keeps
-from ``Observation.pose`` or dead reckoning, :class:`mobo.control.trail.Corridor`).
+bound on how far each stretch of it strays from the head's past path (``RobotSpec.body``, a
+:class:`mobo.types.TrailingBody`), the head's past path itself (the odometry trail the
+controller keeps from ``Observation.pose`` or dead reckoning,
+:class:`mobo.control.trail.Corridor`) and the points it was given (:class:`SeenPoints`).
 
 **The envelope.** The stretch of body that is ``b`` metres of path behind the reference point
 lies within ``w(b)`` of the head's past path at ``b`` (``w`` the :attr:`TrailingBody.widths` of

@@ -21,9 +21,9 @@ from mobo.control.arrival import arrival_speed
 from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import Backend, BackendResult, Problem, exact_select, score
 from mobo.control.behaviours.base import Behaviour
+from mobo.control.body import SeenPoints
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
-from mobo.control.body import SeenPoints
 from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon

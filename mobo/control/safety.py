@@ -19,8 +19,8 @@ along the backward arc (exact, :func:`mobo.control.geometry.arc_distance`), the 
 over the stopping path (:class:`mobo.control.trail.Corridor`: behind a forward-looking sensor
 only where the robot has been is known free). With ``spec.body`` (a body that trails the
 reference point, the snake's), a forward command's stopping path must also stay within the
-free advance of the body's envelope (:func:`mobo.control.body.body_admits`). Polygon outlines are checked forward only: a
-backward command of a non-disc outline is never admissible.
+free advance of the body's envelope (:func:`mobo.control.body.body_admits`). Polygon outlines
+are checked forward only: a backward command of a non-disc outline is never admissible.
 
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
 method and back end selects among those), :meth:`SafetyFilter.project` puts a command in the
