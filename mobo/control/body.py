@@ -207,20 +207,42 @@ def body_admits(body: TrailingBody, corridor: Corridor | None, points: FloatArra
     v = np.asarray(v, float)
     ok = np.ones(v.shape, bool)
     fwd = v > 0
+    if fwd.any():
+        ok[fwd] = np.asarray(stop, float)[fwd] <= free_advance(body, corridor, points)
+    return ok
+
+
+def free_advance(body: TrailingBody, corridor: Corridor | None, points: FloatArray) -> float:
+    """The envelope's free advance [m] over the known points outside it (inf: none).
+
+    ``points`` and the corridor's ``seen`` points count. The safety filter asks several times
+    a cycle with the same corridor and points: the last answer is kept for those objects.
+    """
+    last = _LAST
+    if last is not None and last[0] is body and last[1] is corridor and last[2] is points:
+        return last[3]
     pts = np.asarray(points, float).reshape(-1, 2)
     if corridor is not None and corridor.seen is not None:  # what the controller kept
         pts = np.concatenate((pts, corridor.seen))
-    if not fwd.any() or pts.shape[0] == 0:
-        return ok
-    near = np.einsum("ij,ij->i", pts, pts) <= (body.length + max(body.widths)) ** 2
-    if not near.any():
-        return ok
-    env = envelope(body, corridor)
-    free = env.free(pts[near])
-    free = free[free > 0.0]
-    if free.size:
-        ok[fwd] = np.asarray(stop, float)[fwd] <= float(free.min())
-    return ok
+    near = np.einsum("ij,ij->i", pts, pts) <= (body.length * (1.0 + TAIL_OVERLAP)
+                                               + max(body.widths)) ** 2
+    out = math.inf
+    if near.any():
+        free = envelope(body, corridor).free(pts[near])
+        free = free[free > 0.0]
+        if free.size:
+            out = float(free.min())
+    _remember_last((body, corridor, points, out))
+    return out
+
+
+#: The last (body, corridor, points, free advance) of :func:`free_advance` (identity memo).
+_LAST: tuple[TrailingBody, Corridor | None, FloatArray, float] | None = None
+
+
+def _remember_last(entry: tuple[TrailingBody, Corridor | None, FloatArray, float]) -> None:
+    global _LAST
+    _LAST = entry
 
 
 @dataclass
