@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mobo.control.body import body_admits, body_path, envelope
+from mobo.control.body import SPACING, body_admits, body_path, envelope
 from mobo.control.safety import SafetyFilter, stopping_distance
 from mobo.control.trail import Trail
 from mobo.exceptions import ConfigError
@@ -48,7 +48,7 @@ def test_body_path_follows_the_trail_then_goes_straight_on():
     seg = np.diff(p, axis=0)
     assert math.isclose(float(np.hypot(seg[:, 0], seg[:, 1]).sum()), 0.8, abs_tol=1e-9)
     assert np.allclose(p[-1], (-0.1, -0.7))  # straight on along the trail's oldest chord
-    assert float(np.hypot(seg[:, 0], seg[:, 1]).max()) <= 0.02 + 1e-12
+    assert float(np.hypot(seg[:, 0], seg[:, 1]).max()) <= SPACING + 1e-12
 
 
 def test_free_advance_of_a_point_beside_a_straight_body():

@@ -54,7 +54,7 @@ Mask = NDArray[np.bool_]
 
 #: Longest segment [m] of the body's path: each segment counts with the width of its far end
 #: (conservative), so short segments keep the envelope close to its stretch widths.
-SPACING = 0.02
+SPACING = 0.04
 #: How much older trail [fraction of the body's length] the tail's stretch still covers: the
 #: head's path is longer than the body's (the head tip sways with the gait) and a body that
 #: cuts inside turns spans more of it than its own length (the 1 m snake, in hard alternating
@@ -226,9 +226,13 @@ def free_advance(body: TrailingBody, corridor: Corridor | None, points: FloatArr
         pts = np.concatenate((pts, corridor.seen))
     near = np.einsum("ij,ij->i", pts, pts) <= (body.length * (1.0 + TAIL_OVERLAP)
                                                + max(body.widths)) ** 2
+    env = envelope(body, corridor)
+    lo = env.path.min(axis=0) - max(body.widths)  # the path's box grown by the widest stretch
+    hi = env.path.max(axis=0) + max(body.widths)
+    near &= ((pts >= lo) & (pts <= hi)).all(axis=1)
     out = math.inf
     if near.any():
-        free = envelope(body, corridor).free(pts[near])
+        free = env.free(pts[near])
         free = free[free > 0.0]
         if free.size:
             out = float(free.min())
