@@ -29,7 +29,6 @@ from mobo.registry import Registry
 from mobo.sim.plants.gait import SHIPPED as SNAKE_GAIT
 from mobo.sim.plants.jackal import JACKAL, JACKAL_RECT
 from mobo.sim.plants.snake import DEAD_TIME as SNAKE_DEAD_TIME
-from mobo.sim.plants.snake import TURN_LAG as SNAKE_TURN_LAG
 from mobo.sim.preset_files import load_preset_files, preset_fields
 from mobo.sim.termination import STUCK_DISTANCE, STUCK_TIME
 
@@ -333,16 +332,9 @@ _SNAKE_NOTES = {
     "plant_params.radius": "0.18 m (plant default 0.12 m: sway envelope plus margin) absorbs "
         "the head's lateral swing and the lag between commanded and realised turn rate",
     "plant_params.dead_time": "the measured turn-rate lag (first-order time constant) the "
-        "controller compensates by planning from the predicted pose (docs/results.md); kept "
-        "as the fallback, spec.turn_lag takes precedence",
+        "controller compensates by planning from the predicted pose (docs/results.md)",
     "guide.engage": "the snake follows shortest paths less well than the cylinder (its body "
         "brushes the obstacles the path hugs): the guide takes over once the robot stalls",
-    "spec.turn_lag": "the turn-rate lag identified at several speeds (identify_turn_lag's "
-        "first-order time constants, mobo.sim.plants.snake.TURN_LAG: 0.69 s at 0.08 m/s to "
-        "0.415 s at 0.22 m/s, 0.10 s backing up) replaces the single dead time in the "
-        "prediction; 36 training worlds (training_worlds(12) and training_worlds(24, seed=1)), "
-        "IWGP, grid: 21/36 success against 18/36 with the 0.7 s dead time, 5 episodes with a "
-        "contact either way",
     "spec.v_min": "the reverse gait's calibrated top backward speed (GaitModel.v_min, "
         "k_v_rev f_min = -0.263 m/s, docs/plants.md): the snake backs out along its own "
         "trail when blocked or stuck (mobo.control.recovery)",
@@ -352,7 +344,7 @@ _SNAKE_PRESET: dict[str, Any] = {
     "controller": {**_CONTROLLER, "window_center": "command"},
     "method_options": {"hierarchical": {"tolerance": 0.01}, **_PEERS},
     "plant_params": {"frame": "head", "radius": 0.18, "dead_time": SNAKE_DEAD_TIME},
-    "spec": {"v_min": SNAKE_GAIT.v_min, "turn_lag": [list(row) for row in SNAKE_TURN_LAG]},
+    "spec": {"v_min": SNAKE_GAIT.v_min},
     "guide": {"engage": "stalled"},
     "memory": _MEMORY,
     "use_memory": True,
