@@ -21,6 +21,7 @@ from mobo.control.arrival import arrival_speed
 from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import Backend, BackendResult, Problem, exact_select, score
 from mobo.control.behaviours.base import Behaviour
+from mobo.control.body import SeenPoints
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
 from mobo.control.footprint import Footprint
@@ -365,6 +366,7 @@ class Controller:
             self.faults.reset()
         if self.recovery is not None:
             self.recovery.reset()
+        self._seen = SeenPoints()  # what a trailing body's envelope checks (mobo.control.body)
         for engine in self._engines.values():
             engine.reset()
 
@@ -406,13 +408,17 @@ class Controller:
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
             v, omega, _as_pose(obs.pose), self._prev[0])
-        if self.robot.dead_time > 0:
-            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
-                                      self.robot.dead_time)
+        lag = self.robot.lag(self._prev[0])  # dead_time, or turn_lag at the command's speed
+        if lag > 0:
+            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1], lag)
             if corridor is not None and corridor.segments.shape[0]:
                 trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
-                                         self._prev[0], self._prev[1], self.robot.dead_time)
+                                         self._prev[0], self._prev[1], lag)
                 corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
+        if corridor is not None and self.robot.body is not None:  # points for the body
+            assert self.recovery is not None
+            corridor = self._seen.remember(corridor, pts, self.recovery.trail.pose, self._prev,
+                                           lag)
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
         spec, margin, outline = self.geometry_spec, self.safety_margin, self.footprint
         if red.inflation > 0:
