@@ -167,7 +167,8 @@ def mechanism(ep: Any, k: int) -> dict[str, Any]:
            if last["known"].shape[0] else None}
     if not returned:
         return {**out, "mechanism": "never returned"}
-    cf = SafetyFilter(ctrl.geometry_spec, margin=ctrl.safety_margin)
+    extra = {"standoff": ctrl.standoff} if hasattr(ctrl, "standoff") else {}
+    cf = SafetyFilter(ctrl.geometry_spec, margin=ctrl.safety_margin, **extra)
     c_robot = to_frame(c[None, :], last["pose"])
     pts = np.vstack((last["known"], c_robot))
     v, w = last["cmd"]
@@ -206,12 +207,14 @@ def main() -> None:
             continue
         REC.reset()
         kw = {} if r.get("world_seed") is None else {"world_seed": r["world_seed"]}
+        if r.get("guide") is not None:
+            kw["guide"] = r["guide"]
         ep = loop.simulate(r["scenario"], r["method"], plant=r["plant"], seed=r["seed"],
                            solver="grid", record=False, **kw)
         res = [mechanism(ep, k) for k in first_contacts(ep.clearance)]
         for m in res:
             tot[m["mechanism"]] += 1
-        print(r["scenario"], r["method"], r["seed"], r.get("world_seed"), ep.outcome,
+        print(r["scenario"], r["method"], r.get("guide"), r["seed"], ep.outcome,
               [m["mechanism"] for m in res], flush=True)
         if args.verbose:
             for m in res:

@@ -10,6 +10,9 @@ why (outside the sensor fan, a post thinner than the ray spacing at range, other
 classification is :func:`mobo.lab.contacts.classify_contacts`. ``--json`` writes every
 record (with its ``contacts``) atomically.
 
+``--train-seeds`` runs the same templates at training seeds (1000 + i): the worlds the
+safety rules are studied and chosen on; the reserved set is only ever reported.
+
 Usage (from the repository root, so that this tree's mobo is imported)::
 
     PYTHONPATH=. python solvers/safety_worlds.py --worlds-per-template 8 --jobs 2 \
@@ -32,7 +35,15 @@ from mobo.lab.compare import DEFAULT_METHODS
 from mobo.lab.contacts import classified_record
 from mobo.lab.files import atomic_write_json, check_output
 from mobo.lab.pool import imap_unordered
-from mobo.lab.splits import SAFETY_WORLDS_PER_TEMPLATE, safety_worlds, split_jobs
+from mobo.exceptions import ConfigError
+from mobo.lab.splits import (
+    SAFETY_TEMPLATES,
+    SAFETY_WORLDS_PER_TEMPLATE,
+    TRAIN_SEEDS,
+    World,
+    safety_worlds,
+    split_jobs,
+)
 from mobo.sim.loop import GUIDE_MODES
 
 #: The fan of the safety templates' sensor (15 rays over 120 deg, 0.8 m): half its width
@@ -41,9 +52,23 @@ HALF_FOV = math.radians(60.0)
 RAY_GAP = 0.8 * math.radians(120.0) / 14
 
 
+def training_safety_worlds(per_template: int) -> list[World]:
+    """The safety templates at training seeds ``TRAIN_SEEDS.start + i``, i < ``per_template``.
+
+    The worlds to study and tune the safety rules on: the same generators as the reserved set,
+    none of its seeds (world seed = episode seed, as in :func:`safety_worlds`).
+    """
+    n = int(per_template)
+    if not 1 <= n <= len(TRAIN_SEEDS):
+        raise ConfigError("worlds_per_template", f"must be in [1, {len(TRAIN_SEEDS)}], got {n}")
+    return [World(t, TRAIN_SEEDS.start + i, TRAIN_SEEDS.start + i)
+            for t in SAFETY_TEMPLATES for i in range(n)]
+
+
 def jobs_for(args: argparse.Namespace) -> list[Any]:
     """Every world x method x plant x guide as :class:`~mobo.lab.compare.Job` s."""
-    worlds = safety_worlds(args.worlds_per_template)
+    pick = training_safety_worlds if args.train_seeds else safety_worlds
+    worlds = pick(args.worlds_per_template)
     if args.first is not None:
         worlds = worlds[:args.first]
     out = []
@@ -113,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--worlds-per-template", type=int, default=SAFETY_WORLDS_PER_TEMPLATE,
                    help="worlds of each of the 5 templates (default: %(default)s = 200 worlds)")
+    p.add_argument("--train-seeds", action="store_true",
+                   help="the safety templates at training seeds 1000+i instead of the reserved "
+                        "seeds (the worlds to study and choose numbers on)")
     p.add_argument("--first", type=int, default=None, metavar="N",
                    help="only the first N worlds of the set (a smoke test)")
     p.add_argument("--methods", default=",".join(DEFAULT_METHODS),

@@ -32,6 +32,7 @@ from mobo.control.methods.base import Method
 from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible, follow_speed
+from mobo.control.standoff import zone_extent
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
 from mobo.exceptions import ConfigError
@@ -179,6 +180,12 @@ class Controller:
             disc, and a reading between the outline and that disc is a real obstacle beside
             the robot, not noise (the filter's recovery outline handles points inside the
             margin).
+        standoff: how far [m] beyond ``robot.radius`` a known point makes the safety filter
+            keep the current clearance (no command brings any point nearer than the nearest
+            such point; :mod:`mobo.control.standoff`); ``"derived"`` (default): the inside
+            projection's margin, at least ``safety_margin``. The closed loop passes its
+            projection stage's margin: a reading projected onto that ring never lets the
+            robot close on it.
         max_points: obstacle points the NLP is built for; the nearest are kept (default 64).
         warm_grid: (nv, nw) of the coarse exact grid that warm-starts the NLP (default
             (7, 15)); the NLP searches one cell of it around the best candidate (a trust
@@ -254,6 +261,7 @@ class Controller:
         sensor_range: float | None = None,
         fov: float | None = None,
         inside_margin: float | str | None = "derived",
+        standoff: float | str | None = "derived",
         max_points: int = 64,
         warm_grid: tuple[int, int] = (7, 15),
         grid_shape: tuple[int, int] = (21, 31),
@@ -274,7 +282,7 @@ class Controller:
             raise ConfigError("robot", f"must be a RobotSpec, got {type(robot).__name__}")
         self.robot = robot
         self._set_geometry(safety_margin, sensing_range, sensor_range, inside_margin, fov,
-                           footprint)
+                           footprint, standoff)
         self.arrive_radius = positive("arrive_radius", arrive_radius, allow_zero=True)
         self.arrival = _check_arrival(arrival)
         self.polish = bool(polish)
@@ -316,7 +324,8 @@ class Controller:
 
     def _set_geometry(self, safety_margin: float | None, sensing_range: float | None,
                       sensor_range: float | None, inside_margin: float | str | None,
-                      fov: float | None, footprint: Footprint | None) -> None:
+                      fov: float | None, footprint: Footprint | None,
+                      standoff: float | str | None = "derived") -> None:
         """The margin, the outline and its filter, L, the projection and the field of view.
 
         Unset (``None``) margin and range are derived from :attr:`robot`
@@ -336,6 +345,10 @@ class Controller:
         #: default is off for an outline other than the disc: see ``inside_margin``)
         self.inside_distance = (None if inside_margin == "derived" and not self.safety.is_disc
                                 else _inside_distance(robot.radius, inside_margin))
+        #: the filter's recovery zone beyond the bare radius [m] (mobo.control.standoff)
+        self.standoff = zone_extent(self.safety_margin, standoff, None if self.inside_distance
+                                    is None else self.inside_distance - robot.radius)
+        self.safety = dataclasses.replace(self.safety, standoff=self.standoff)
         self.sensing_range = (defaults.sensing_range(robot, sensor_range)
                               if sensing_range is None else
                               positive("sensing_range", sensing_range))
@@ -420,14 +433,14 @@ class Controller:
             margin += red.inflation
             outline = None if outline is None else outline.inflated(red.inflation)
         s = Situation(red.points, goal, v, omega, self._prev[0], self._prev[1], spec,
-                      self.sensing_range, margin, corridor, outline)
+                      self.sensing_range, margin, corridor, outline, self.standoff)
         return s, dataclasses.replace(red, non_finite=dropped)
 
     def _filter(self, s: Situation) -> SafetyFilter:
         """The safety filter of the cycle's disc: :attr:`safety`, or inflated by a thinning."""
         if s.spec is self.geometry_spec:
             return self.safety
-        return SafetyFilter(s.spec, s.footprint, margin=s.safety_margin)
+        return SafetyFilter(s.spec, s.footprint, margin=s.safety_margin, standoff=s.standoff)
 
     def _window(self, s: Situation) -> Window:
         """This cycle's dynamic window, around the measured or the previous command.
@@ -452,20 +465,17 @@ class Controller:
         line; ties go to the smallest turn. The turn rate is the window's extreme toward it.
         With a field of view (``fov``), a heading outside it counts as free for at most
         :data:`UNSEEN_CREDIT` radii: unseen is not free. With the inside projection on and
-        every heading blocked by a point inside the margin, the headings are ranked with
-        the safety filter's recovery disc (the current clearance) instead.
+        a point inside the filter's zone (margin or standoff) of a disc, the headings are
+        ranked with the filter's recovery disc (the current clearance), the rule the
+        filter applies: a heading the inflated disc finds free but the recovery refuses
+        would stop the turn there for good (mobo.control.standoff).
         """
         headings = np.linspace(-np.pi, np.pi, 37)[:-1]
-        free = self._straight_free(s, headings, self.geometry_spec.radius, self.footprint)
-        if not free.any() and self.inside_distance is not None:
-            # a point inside the margin (the projection puts readings inside the body at its
-            # edge, inside the margin): every straight line of the inflated disc starts
-            # blocked and the turn would be 0 for good; rank by the disc of the current
-            # clearance (the filter's recovery disc). Off with the projection off, as in the
-            # closed loop's presets (their episodes are kept bit for bit).
-            inside = self.safety.intruders(s.points)
-            if inside.shape[0]:
-                free = self._straight_free(s, headings, self.safety.recovery_radius(inside))
+        inside = self.safety.intruders(s.points) if self.safety.is_disc else s.points[:0]
+        if inside.shape[0]:
+            free = self._straight_free(s, headings, self.safety.recovery_radius(inside))
+        else:
+            free = self._straight_free(s, headings, self.geometry_spec.radius, self.footprint)
         if self.fov is not None:
             unseen = np.abs(headings) > 0.5 * self.fov
             free[unseen] = np.minimum(free[unseen], UNSEEN_CREDIT * self.robot.radius)

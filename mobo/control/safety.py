@@ -169,6 +169,9 @@ class SafetyFilter:
             turning would be admissible, for good) the rule checks the disc of the current
             clearance instead (:meth:`recovery_radius`, never below the bare radius): the robot
             may move along or away from what is inside its margin, never closer.
+        standoff: how far [m] beyond the bare radius that recovery reaches (at least
+            ``margin``; :mod:`mobo.control.standoff`): with the inside projection's ring
+            beyond the margin, the projected readings are intruders too.
 
     """
 
@@ -176,6 +179,12 @@ class SafetyFilter:
     footprint: Footprint | None = None
     shape: tuple[int, int] = BRAKE_GRID
     margin: float = 0.0
+    standoff: float = 0.0
+
+    @property
+    def zone(self) -> float:
+        """Extent [m] of the recovery zone beyond the bare outline: margin or standoff."""
+        return max(self.margin, self.standoff)
 
     def recovery_radius(self, inside: np.ndarray) -> float:
         """The disc [m] checked while points lie inside the margin: the current clearance.
@@ -188,14 +197,22 @@ class SafetyFilter:
         return max(bare, nearest - RECOVERY_SLACK)
 
     def intruders(self, points: np.ndarray) -> np.ndarray:
-        """The known points (P, 2) inside the safety margin (empty without a margin) [m]."""
+        """The known points (P, 2) inside the zone (:attr:`zone`; empty without one) [m].
+
+        The safety margin, or the standoff beyond it (:mod:`mobo.control.standoff`).
+        """
         pts = np.asarray(points, float).reshape(-1, 2)
-        if self.margin <= 0 or pts.shape[0] == 0:
+        zone = self.zone
+        if zone <= 0 or pts.shape[0] == 0:
             return pts[:0]
         if not self.is_disc:
             assert self.footprint is not None
-            return pts[self.footprint.contains(pts)]
-        return pts[np.einsum("ij,ij->i", pts, pts) <= self.spec.radius ** 2]
+            outline = self.footprint
+            if zone > self.margin:
+                outline = outline.inflated(zone - self.margin)
+            return pts[outline.contains(pts)]
+        reach = self.spec.radius - self.margin + zone
+        return pts[np.einsum("ij,ij->i", pts, pts) <= reach ** 2]
 
     def recovery_outline(self, inside: np.ndarray) -> Footprint:
         """The outline checked while points lie inside a non-disc footprint's margin.
@@ -384,10 +401,11 @@ def admissible(cands: Candidates) -> Mask:
     ``|omega| r_min <= v`` (:class:`SafetyFilter`).
     """
     s = cands.situation
-    return _filter(s.spec, s.safety_margin, s.footprint).admissible(cands)
+    return _filter(s.spec, s.safety_margin, s.footprint, s.standoff).admissible(cands)
 
 
 @functools.lru_cache(maxsize=64)
-def _filter(spec: RobotSpec, margin: float, footprint: Footprint | None = None) -> SafetyFilter:
-    """The filter of a situation's spec, margin and footprint, built once (all frozen)."""
-    return SafetyFilter(spec, footprint, margin=margin)
+def _filter(spec: RobotSpec, margin: float, footprint: Footprint | None = None,
+            standoff: float = 0.0) -> SafetyFilter:
+    """The filter of a situation's spec, margin, footprint and standoff, built once (frozen)."""
+    return SafetyFilter(spec, footprint, margin=margin, standoff=standoff)

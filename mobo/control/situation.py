@@ -45,6 +45,8 @@ class Situation:
         footprint: the outline the free arcs are computed for, inflated by the margin
             (``None``: the disc of ``spec.radius``; a polygon's ``spec.radius`` is then its
             circumscribed disc, the NLP back ends' conservative surrogate).
+        standoff: how far [m] beyond the bare radius the filter's recovery reaches (at
+            least ``safety_margin``; :mod:`mobo.control.standoff`).
 
     """
 
@@ -59,6 +61,7 @@ class Situation:
     safety_margin: float = 0.0
     corridor: Corridor | None = None
     footprint: Footprint | None = None
+    standoff: float = 0.0
 
     @cached_property
     def theta_target(self) -> float:

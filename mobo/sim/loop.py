@@ -301,18 +301,20 @@ def _check_scan(sensor: Any, kind: str, option: str) -> None:
 
 def _controller(pre: Preset, spec: Any, method: str, solver: str,
                 controller_options: dict[str, Any] | None, controller: Any,
-                sensor_range: float | None = None, projected: bool = False,
+                sensor_range: float | None = None, projected: float | None = None,
                 ) -> tuple[Any, dict[str, Any]]:
     opts = {**pre.controller, **(controller_options or {})}
     if "behaviours" not in opts and controller is None and pre.behaviours:
         # a preset without behaviours leaves them to the controller (mobo.control.defaults)
         opts["behaviours"] = pre.make_behaviours()
     # what the loop knows of its sensor caps the derived range; its own inside projection
-    # stage (build_stages) replaces the controller's
+    # stage (build_stages, margin ``projected``) replaces the controller's, whose standoff
+    # (mobo.control.standoff) reaches that stage's ring
     if sensor_range is not None:
         opts.setdefault("sensor_range", float(sensor_range))
-    if projected:
+    if projected is not None:
         opts.setdefault("inside_margin", None)
+        opts.setdefault("standoff", float(projected))
     mo = pre.method_options_for(method)
     if "method_options" not in opts and mo is not None:
         opts["method_options"] = mo
@@ -371,7 +373,7 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
                           settings["voxel"])
     ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"],
                              getattr(sensor, "max_range", None),
-                             settings["inside_margin"] is not None)
+                             settings["inside_margin"])
     log = _ContactLog()
     world.space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=log.begin)
     termination = Termination(
