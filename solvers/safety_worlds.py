@@ -31,11 +31,11 @@ from contextlib import closing
 from typing import Any
 
 from mobo.control.catalogue import parse_methods
+from mobo.exceptions import ConfigError
 from mobo.lab.compare import DEFAULT_METHODS
 from mobo.lab.contacts import classified_record
 from mobo.lab.files import atomic_write_json, check_output
 from mobo.lab.pool import imap_unordered
-from mobo.exceptions import ConfigError
 from mobo.lab.splits import (
     SAFETY_TEMPLATES,
     SAFETY_WORLDS_PER_TEMPLATE,

@@ -83,14 +83,15 @@ def test_ring_creep_never_touches_with_the_standoff(method: str, gap: float,
     assert _drive_at_wall("derived", gap, method, heading) > 0.0
 
 
-def test_standoff_still_slides_along_a_wall() -> None:
+def test_standoff_lets_the_robot_leave_a_wall_beside_it() -> None:
     """A wall beside the robot inside the ring does not stop it: it turns away and drives on."""
     ctrl = Controller(SPEC, "iwgp", "grid", budget=None, inside_margin=RING)
     wall = np.column_stack((np.linspace(-0.3, 1.5, 90), np.full(90, SPEC.radius + 0.005)))
     pose, v, w = np.zeros(3), 0.0, 0.0
     for _ in range(100):
-        goal = to_frame(np.array([[1.5, 0.0]]), tuple(pose))[0]
-        cmd = ctrl.step(Observation(to_frame(wall, tuple(pose)), tuple(goal), v=v, omega=w))
+        frame = (float(pose[0]), float(pose[1]), float(pose[2]))
+        goal = to_frame(np.array([[1.5, 0.0]]), frame)[0]
+        cmd = ctrl.step(Observation(to_frame(wall, frame), (goal[0], goal[1]), v=v, omega=w))
         pose = _advance(pose, cmd.v, cmd.omega, SPEC.period)
         v, w = cmd.v, cmd.omega
         gap = float(np.hypot(*(wall - pose[:2]).T).min()) - SPEC.radius

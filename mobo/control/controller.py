@@ -32,8 +32,8 @@ from mobo.control.methods.base import Method
 from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible, follow_speed
-from mobo.control.standoff import zone_extent
 from mobo.control.situation import Candidates, Situation
+from mobo.control.standoff import zone_extent
 from mobo.control.window import Window
 from mobo.exceptions import ConfigError
 from mobo.types import (

@@ -260,7 +260,11 @@ _MEMORY_NOTES = {
         "receding recovery; 3 of 3 spot checks stuck with the clearance-keeping one). The "
         "projection moves fresh readings only: remembered points stay where they were seen "
         "(projecting them too let the robot creep into walls that read 1.5 cm however close "
-        "they were: 11 of 23 static contacts on 40 training worlds, docs/results.md)",
+        "they were: 11 of 23 static contacts on 40 training worlds, docs/results.md). "
+        "The loop passes this margin to the controller as its standoff "
+        "(mobo.control.standoff): a fresh reading projected onto the ring is in the safety "
+        "filter's recovery zone, so the robot never closes on it (the ring moving with the "
+        "robot had let it creep into walls at 4.9 cm/s)",
 }
 
 _BODY_NOTE = {
