@@ -236,6 +236,12 @@ class Observation:
         v: current forward speed [m/s]: a Python or numpy number, a 0-d or a 1-element
             array. Negative (rolling backwards, a bounce) is accepted.
         omega: current turn rate [rad/s], the same types as ``v``.
+        point_velocities: optional velocity of each point [m/s], layout **(N, 2)** like
+            ``points`` (robot-frame axes, over the ground: a tracker's estimate, e.g.
+            :class:`mobo.sim.tracking.Tracker`); finite. ``None`` (default) or all zeros:
+            every point is static and the controller is exactly the static one. Moving
+            points are planned against their predicted positions (docs/formulation.md,
+            section "Moving obstacles"). Validated by :func:`as_moving_points`.
 
     """
 
@@ -243,6 +249,7 @@ class Observation:
     goal: ArrayLike
     v: float = 0.0
     omega: float = 0.0
+    point_velocities: ArrayLike | None = None
 
     @classmethod
     def from_scan(cls, ranges: ArrayLike, angles: ArrayLike,
@@ -324,6 +331,39 @@ def as_points(points: ArrayLike | None) -> tuple[NDArray[np.float64], int]:
                           f"got {arr.shape}{hint}")
     ok = np.isfinite(arr).all(axis=1)
     return np.ascontiguousarray(arr[ok]), int((~ok).sum())
+
+
+def as_moving_points(points: ArrayLike | None, velocities: ArrayLike | None
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, int]:
+    """Validate points and their optional velocities: (points, velocities or None, dropped).
+
+    The points as :func:`as_points` (rows with a NaN or an infinity dropped and counted);
+    the velocities (N, 2) [m/s] must be finite, one row per given point row, and the rows of
+    dropped points are dropped with them. ``None`` comes back for ``velocities`` ``None`` or
+    all zero (every point static).
+
+    Raises:
+        ConfigError: ``points`` as :func:`as_points`; ``point_velocities`` not a finite
+            (N, 2) array matching the points.
+
+    """
+    pts, dropped = as_points(points)
+    if velocities is None:
+        return pts, None, dropped
+    vel = real_array("point_velocities", velocities)
+    n_raw = int(pts.shape[0]) + dropped
+    if vel.size == 0 and n_raw == 0:
+        return pts, None, dropped
+    if vel.ndim != 2 or vel.shape != (n_raw, 2):
+        raise ConfigError("point_velocities", f"must have shape (N, 2) with one row per point "
+                          f"({n_raw}), got {vel.shape}")
+    if not np.isfinite(vel).all():
+        raise ConfigError("point_velocities", "must be finite (a NaN or an infinity is given)")
+    if dropped:
+        vel = vel[np.isfinite(real_array("points", points)).all(axis=1)]
+    if not vel.any():
+        return pts, None, dropped
+    return pts, np.ascontiguousarray(vel), dropped
 
 
 def as_goal(goal: ArrayLike) -> NDArray[np.float64]:

@@ -26,6 +26,7 @@ from mobo.control.geometry import arc_distance, arc_pose
 from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
+from mobo.control.moving import prediction_horizon, swept_points
 from mobo.control.safety import SafetyFilter, admissible
 from mobo.control.situation import Candidates, Situation
 from mobo.control.window import Window
@@ -37,7 +38,7 @@ from mobo.types import (
     RobotSpec,
     Status,
     as_goal,
-    as_points,
+    as_moving_points,
     integer,
     number,
     positive,
@@ -284,9 +285,11 @@ class Controller:
     def _situation(self, obs: Observation) -> tuple[Situation, int]:
         if not isinstance(obs, Observation):
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
-        pts, dropped = as_points(obs.points)
+        pts, vel, dropped = as_moving_points(obs.points, obs.point_velocities)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
+        if vel is not None:  # moving points: their swept paths (mobo.control.moving)
+            pts = swept_points(pts, vel, prediction_horizon(self.robot))
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)

@@ -11,9 +11,10 @@ preset (:mod:`mobo.sim.presets`); the outcome rules are :mod:`mobo.sim.terminati
 
 1. the sensor is read at ``plant.sensor_pose()`` into the frame ``plant.pose()`` (a
    :class:`~mobo.sim.stages.Perception`; the raw scan too when a stage needs it);
-2. the observation stages run in order (:func:`build_stages`: obstacle memory, scan-map
-   update, inside-body projection, guide waypoint, decimation);
-3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega))``, then
+2. the observation stages run in order (:func:`build_stages`: moving-obstacle tracking,
+   obstacle memory, scan-map update, inside-body projection, guide waypoint, decimation);
+3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega,
+   point_velocities))``, then
    ``plant.apply(cmd.v, cmd.omega)``;
 4. ``substeps`` physics substeps of ``T / substeps`` (<= 1/200 s): ``plant.substep(dt)``,
    ``world.step_moving(dt, t)``, ``space.step(dt)``;
@@ -58,6 +59,7 @@ from mobo.sim.stages import (
     Perception,
     ScanMapper,
     Stage,
+    TrackingStage,
     WaypointGuide,
     project_inside,
     run_stages,
@@ -73,12 +75,13 @@ from mobo.sim.termination import (
     Termination,
     Timeout,
 )
+from mobo.sim.tracking import Tracker
 from mobo.types import Observation, point_to_frame
 
 __all__ = [
     "FROM_PRESET", "GUIDE_MODES", "MAX_SUBSTEP", "OUTCOMES", "STUCK_DISTANCE", "STUCK_TIME",
     "Contact", "Episode", "build_stages", "default_behaviours", "episode_seed", "make_guide",
-    "make_memory", "project_inside", "simulate",
+    "make_memory", "make_tracker", "project_inside", "simulate",
 ]
 
 #: Largest physics substep [s] (the issue: <= 1/200 s).
@@ -138,6 +141,38 @@ def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None,
                                 f"got {memory!r}")
 
 
+def make_tracker(tracking: bool | dict[str, Any] | Tracker | None,
+                 moving: bool) -> Tracker | None:
+    """The moving-obstacle tracker of an episode from ``simulate``'s ``tracking`` argument.
+
+    Args:
+        tracking: ``True`` (the :class:`~mobo.sim.tracking.Tracker` defaults), a dict of its
+            parameters, a ``Tracker`` (reset and used as is), ``False`` (none) or ``None``:
+            the defaults where the world has moving obstacles, else none.
+        moving: the world has moving obstacles.
+
+    Raises:
+        ConfigError: any other value, or a bad tracker parameter.
+
+    """
+    if tracking is None:
+        tracking = moving
+    if tracking is False:
+        return None
+    if tracking is True:
+        return Tracker()
+    if isinstance(tracking, Tracker):
+        tracking.reset()
+        return tracking
+    if isinstance(tracking, dict):
+        try:
+            return Tracker(**tracking)
+        except TypeError as e:
+            raise ConfigError("tracking", f"unknown parameter in {sorted(tracking)}: {e}") from e
+    raise ConfigError("tracking", f"must be True, False, None, a dict or a Tracker, "
+                                  f"got {tracking!r}")
+
+
 def make_guide(guide: bool | dict[str, Any] | WaypointGuide | None, outlines: Any,
                start: tuple[float, float], goal: tuple[float, float],
                radius: float, plant: str = "cylinder",
@@ -187,12 +222,14 @@ def make_guide(guide: bool | dict[str, Any] | WaypointGuide | None, outlines: An
 
 def build_stages(preset: Preset, radius: float,
                  memory: ObstacleMemory | None = None, guide: WaypointGuide | None = None,
-                 inside_margin: float | None = None, voxel: float = 0.0) -> list[Stage]:
+                 inside_margin: float | None = None, voxel: float = 0.0,
+                 tracker: Tracker | None = None) -> list[Stage]:
     """The observation stages of an episode, in the loop's order.
 
-    Obstacle memory, the guide's map update (a guide with ``update(t, sensor_pose, angles,
-    ranges)``), inside-body projection to ``radius + inside_margin``, the guide's waypoint,
-    decimation with cell ``voxel``. Stages whose setting is off are left out.
+    Tracking (on the fresh readings), obstacle memory, the guide's map update (a guide with
+    ``update(t, sensor_pose, angles, ranges)``), inside-body projection to
+    ``radius + inside_margin``, the guide's waypoint, decimation with cell ``voxel``. Stages
+    whose setting is off are left out.
 
     Args:
         preset: the preset (for the record; the numbers are the other arguments).
@@ -201,10 +238,13 @@ def build_stages(preset: Preset, radius: float,
         guide: the guide or ``None``.
         inside_margin: the projection margin [m] (``None``: no projection).
         voxel: the decimation cell [m] (0: no decimation).
+        tracker: the moving-obstacle tracker or ``None``.
 
     """
     del preset
     stages: list[Stage] = []
+    if tracker is not None:
+        stages.append(TrackingStage(tracker))
     if memory is not None:
         stages.append(ObstacleMemoryStage(memory))
     if isinstance(guide, ScanMapper):
@@ -260,6 +300,7 @@ class _Loop:
     opts: dict[str, Any]
     memory: ObstacleMemory | None
     guide: WaypointGuide | None
+    tracker: Tracker | None
     termination: Termination
     log: _ContactLog
     settings: dict[str, Any]
@@ -346,8 +387,9 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
                     scn.plant, pre)
     if isinstance(gd, ScanMapper):
         _check_scan(sensor, scn.sensor.kind, "guide")
+    tracker = make_tracker(kw["tracking"], bool(world.moving))
     stages = build_stages(pre, spec.radius, mem, gd, settings["inside_margin"],
-                          settings["voxel"])
+                          settings["voxel"], tracker)
     ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"])
     log = _ContactLog()
     world.space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=log.begin)
@@ -356,7 +398,7 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
         Stuck.over(settings["stuck_time"], settings["stuck_distance"], spec.period),
         ContactStop(bool(settings["stop_on_contact"])), Timeout.over(limit, spec.period))
     return _Loop(scn, pre, seed, limit, world, robot, sensor, n_sub, stages, ctrl, opts, mem,
-                 gd, termination, log, settings)
+                 gd, tracker, termination, log, settings)
 
 
 # ----------------------------------------------------------------------------- one period
@@ -428,7 +470,8 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float],
         obs_goal = point_to_frame(p.target[0], p.target[1], pose)
         v_m, w_m = robot.velocity()
         c1 = clock()
-        cmd = lp.ctrl.step(Observation(p.points, obs_goal, float(v_m), float(w_m)))
+        cmd = lp.ctrl.step(Observation(p.points, obs_goal, float(v_m), float(w_m),
+                                       p.velocities))
         c2 = clock()
         t = _advance(lp, k, cmd, dt)
         c3 = clock()
@@ -469,6 +512,7 @@ def _options(lp: _Loop) -> dict[str, Any]:
         "memory": (None if mem is None else
                    {k: getattr(mem, k) for k in ("duration", "cell", "max_points", "max_range",
                                                  "keep_radius", "clear_width", "clear_margin")}),
+        "tracking": None if lp.tracker is None else lp.tracker.params(),
         "behaviours": [str(b.key()) for b in getattr(lp.ctrl, "behaviours", [])],
         "preset": lp.preset.name, "preset_hash": lp.preset.digest(),
     }
@@ -504,6 +548,7 @@ def simulate(
     memory: bool | dict[str, Any] | ObstacleMemory | None | _FromPreset = FROM_PRESET,
     guide: bool | dict[str, Any] | WaypointGuide | None = False,
     preset: str | Preset | None = None,
+    tracking: bool | dict[str, Any] | Tracker | None = None,
 ) -> Episode:
     """Run one closed-loop episode (the module docstring lists the steps of a period).
 
@@ -530,6 +575,9 @@ def simulate(
         guide: the heading target's guide (:func:`make_guide`): ``True``/a dict: the scan map,
             or any ``waypoint(pose)`` object; ``False``: the goal (the paper's reactive loop).
         preset: name or :class:`~mobo.sim.presets.Preset` (``None``: the plant's default).
+        tracking: moving-obstacle tracking (:func:`make_tracker`); ``None`` (default): on
+            where the scenario has moving obstacles, so a static scenario runs exactly as
+            without it.
 
     Returns:
         The :class:`Episode`; ``options["preset"]`` and ``["preset_hash"]`` name the preset.
@@ -544,7 +592,7 @@ def simulate(
         controller=controller, substeps=substeps, time_limit=time_limit, guide=guide,
         stop_on_contact=stop_on_contact, stuck_time=stuck_time, stuck_distance=stuck_distance,
         world_seed=world_seed, inside_margin=inside_margin, voxel=voxel, memory=memory,
-        preset=preset))
+        preset=preset, tracking=tracking))
     timing = dict.fromkeys(("sensor", "guide", "controller", "physics", "record"), 0.0)
     trace, outcome, t = _run(lp, record, timing, time.perf_counter)
     ep = _episode(lp, trace, outcome, t, method, solver, record)

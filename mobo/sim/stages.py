@@ -8,6 +8,8 @@ being ``perception.target`` in the robot frame.
 
 The stages (each usable on its own, outside ``simulate``):
 
+* :class:`TrackingStage`: gives each fresh return a velocity estimate
+  (:class:`~mobo.sim.tracking.Tracker`; 0 for static structure);
 * :class:`ObstacleMemoryStage`: adds the remembered returns of the last seconds
   (:class:`~mobo.sim.memory.ObstacleMemory`);
 * :class:`MapUpdate`: feeds the scan to a guide that builds its own map
@@ -33,12 +35,13 @@ import numpy as np
 
 from mobo.sim.guide import CostToGo
 from mobo.sim.memory import ObstacleMemory
+from mobo.sim.tracking import Tracker
 from mobo.types import Pose
 
 __all__ = [
     "Decimation", "GuideWaypoint", "InsideProjection", "KnownMapGuide", "MapUpdate",
-    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage", "WaypointGuide", "decimate",
-    "project_inside", "run_stages",
+    "ObstacleMemoryStage", "Perception", "ScanMapper", "Stage", "TrackingStage", "WaypointGuide",
+    "decimate", "project_inside", "run_stages",
 ]
 
 
@@ -57,6 +60,8 @@ class Perception:
         ranges: (B,) ranges of the scan [m] (``None`` without a raw scan).
         sensed: number of readings sensed (sensor and memory), before any filtering stage.
         guided: a guide stage set ``target``.
+        velocities: (M, 2) velocity of each point [m/s] (robot-frame axes), row for row
+            with ``points``, or ``None`` (every point static; no tracking stage ran).
 
     """
 
@@ -69,6 +74,7 @@ class Perception:
     ranges: np.ndarray | None = None
     sensed: int = 0
     guided: bool = False
+    velocities: np.ndarray | None = None
 
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
         """The raw scan (angles [rad], ranges [m]).
@@ -172,12 +178,16 @@ def decimate(points: Any, cell: float) -> np.ndarray:
     p = np.asarray(points, float).reshape(-1, 2)
     if cell <= 0 or p.shape[0] < 2:
         return p
-    order = np.argsort(np.einsum("ij,ij->i", p, p), kind="stable")
-    p = p[order]
-    key = np.floor(p / cell).astype(np.int64)
+    return p[decimate_index(p, cell)]
+
+
+def decimate_index(points: np.ndarray, cell: float) -> np.ndarray:
+    """The rows :func:`decimate` keeps of ``points`` (M, 2) [m], in its order (cell > 0)."""
+    order = np.argsort(np.einsum("ij,ij->i", points, points), kind="stable")
+    key = np.floor(points[order] / cell).astype(np.int64)
     code = key[:, 0] * 1_000_003 + key[:, 1]
     _, first = np.unique(code, return_index=True)
-    return p[np.sort(first)]
+    return order[np.sort(first)]
 
 
 @dataclass(frozen=True)
@@ -189,8 +199,14 @@ class Decimation:
     part: ClassVar[str] = "sensor"
 
     def __call__(self, p: Perception) -> Perception:
-        """Decimate the readings of ``p``."""
-        return dataclasses.replace(p, points=decimate(p.points, self.cell))
+        """Decimate the readings of ``p`` (and their velocities, row for row)."""
+        if p.velocities is None:
+            return dataclasses.replace(p, points=decimate(p.points, self.cell))
+        pts = np.asarray(p.points, float).reshape(-1, 2)
+        if self.cell <= 0 or pts.shape[0] < 2:
+            return p
+        keep = decimate_index(pts, self.cell)
+        return dataclasses.replace(p, points=pts[keep], velocities=p.velocities[keep])
 
 
 @dataclass(frozen=True)
@@ -212,8 +228,31 @@ class ObstacleMemoryStage:
         old = self.memory.points(p.pose, before=p.t)
         if not old.shape[0]:
             return p
+        vel = None if p.velocities is None else np.vstack((p.velocities, np.zeros_like(old)))
         return dataclasses.replace(p, points=np.vstack((p.points, old)),
-                                   sensed=p.sensed + int(old.shape[0]))
+                                   sensed=p.sensed + int(old.shape[0]), velocities=vel)
+
+
+@dataclass(frozen=True)
+class TrackingStage:
+    """Give each reading a velocity from a :class:`~mobo.sim.tracking.Tracker`.
+
+    Runs on the fresh readings, which are the scan's returns in ray order (place it before
+    :class:`ObstacleMemoryStage`, whose remembered returns are static, and any filtering
+    stage); sets ``Perception.velocities`` row for row.
+    """
+
+    tracker: Tracker
+    needs_scan: ClassVar[bool] = True
+    part: ClassVar[str] = "sensor"
+
+    def __call__(self, p: Perception) -> Perception:
+        """Update the tracks with the readings of ``p`` and attach their velocities."""
+        _, ranges = p.scan()
+        pts = np.asarray(p.points, float).reshape(-1, 2)
+        whole = int(np.isfinite(ranges).sum()) == pts.shape[0]  # not with no_return="max"
+        vel = self.tracker.update(p.t, p.pose, pts, ranges if whole else None)
+        return dataclasses.replace(p, velocities=vel)
 
 
 @runtime_checkable

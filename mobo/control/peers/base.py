@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from mobo.control.controller import DEFAULT_SAFETY_MARGIN, predict_frame
+from mobo.control.moving import prediction_horizon, swept_points
 from mobo.control.safety import (
     BRAKE_GRID,
     SAFETY_SLACK,
@@ -41,7 +42,7 @@ from mobo.control.safety import (
 )
 from mobo.control.window import Window
 from mobo.exceptions import ConfigError
-from mobo.types import Command, Observation, RobotSpec, Status, as_points, positive
+from mobo.types import Command, Observation, RobotSpec, Status, as_moving_points, positive
 
 __all__ = ["BRAKE_GRID", "SAFETY_SLACK", "Peer", "Seen", "brake_command", "free_length",
            "is_safe", "receding", "stopping_distance", "turn_clip"]
@@ -194,7 +195,9 @@ class Peer:
             ConfigError: a non-finite goal or velocity, or points of a wrong shape.
 
         """
-        pts, dropped = as_points(obs.points)
+        pts, vel, dropped = as_moving_points(obs.points, obs.point_velocities)
+        if vel is not None:  # moving points: their swept paths (mobo.control.moving)
+            pts = swept_points(pts, vel, prediction_horizon(self.robot))
         goal = np.asarray(obs.goal, dtype=float).reshape(-1)
         if goal.shape != (2,) or not np.isfinite(goal).all():
             raise ConfigError("goal", f"must be 2 finite numbers [m], got {obs.goal!r}")
