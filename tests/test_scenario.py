@@ -28,7 +28,7 @@ from mobo.sim.scenario import (
 
 SHIPPED = list_scenarios()
 REQUIRED = ["paper_fig5", "paper_fig6", "corridor", "u_trap", "narrow_gap", "slalom", "clutter",
-            "dynamic", "cave"]
+            "dynamic", "crossing", "head_on", "cave"]
 HEADER = """\
 [start]
 x = 0.0
@@ -51,7 +51,7 @@ def write(tmp_path, body: str, header: str = HEADER, name: str = "s.toml"):
 
 
 def test_required_scenarios_are_shipped():
-    """Every scenario the issue asks for is shipped, and the suite tag marks the eight."""
+    """Every scenario the issues ask for is shipped, and the suite tag marks the ten."""
     assert set(REQUIRED) <= set(SHIPPED)
     assert set(list_scenarios(tag="suite")) == set(REQUIRED) - {"cave"}
 

@@ -387,7 +387,7 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
                     scn.plant, pre)
     if isinstance(gd, ScanMapper):
         _check_scan(sensor, scn.sensor.kind, "guide")
-    tracker = make_tracker(kw["tracking"], bool(world.moving))
+    tracker = make_tracker(kw.get("tracking"), bool(world.moving))
     stages = build_stages(pre, spec.radius, mem, gd, settings["inside_margin"],
                           settings["voxel"], tracker)
     ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"])
@@ -519,10 +519,11 @@ def _options(lp: _Loop) -> dict[str, Any]:
 
 
 def _episode(lp: _Loop, trace: EpisodeBuilder, outcome: Outcome, t: float, method: str,
-             solver: str, record: bool) -> Episode:
-    """The :class:`Episode` of a finished loop."""
+             solver: str, record: bool, timing: dict[str, float] | None = None,
+             t_start: float = 0.0) -> Episode:
+    """The :class:`Episode` of a finished loop (``timing``: wall times [s] since ``t_start``)."""
     scn, spec = lp.scn, lp.robot.spec
-    return trace.build(
+    ep = trace.build(
         scenario=scn.name, method=str(getattr(lp.ctrl, "method_name", method)),
         plant=scn.plant, seed=lp.seed, solver=str(getattr(lp.ctrl, "solver_name", solver)),
         period=spec.period, substeps=lp.n_sub, start=(scn.start[0], scn.start[1], scn.start[2]),
@@ -532,14 +533,17 @@ def _episode(lp: _Loop, trace: EpisodeBuilder, outcome: Outcome, t: float, metho
         obstacles=([_outline_tuple(o) for o in lp.world.obstacles_outline(0.0)] if record
                    else []),
         markers=[(m.label, m.x, m.y) for m in scn.markers], options=_options(lp))
+    if timing is not None:
+        ep.timing = {**timing, "total": time.perf_counter() - t_start}
+    return ep
 
 
 def simulate(
     scenario: Scenario | str | os.PathLike[str], method: str = "iwgp", plant: str | None = None,
     seed: int | None = None, solver: str = "ipopt",
     controller_options: dict[str, Any] | None = None,
-    plant_params: dict[str, Any] | None = None, record: bool = True, *,
-    controller: Any = None, substeps: int | None = None, time_limit: float | None = None,
+    plant_params: dict[str, Any] | None = None, record: bool = True, *, controller: Any = None,
+    substeps: int | None = None, time_limit: float | None = None,
     stop_on_contact: bool | _FromPreset = FROM_PRESET,
     stuck_time: float | _FromPreset = FROM_PRESET,
     stuck_distance: float | _FromPreset = FROM_PRESET, world_seed: int | None = None,
@@ -575,9 +579,7 @@ def simulate(
         guide: the heading target's guide (:func:`make_guide`): ``True``/a dict: the scan map,
             or any ``waypoint(pose)`` object; ``False``: the goal (the paper's reactive loop).
         preset: name or :class:`~mobo.sim.presets.Preset` (``None``: the plant's default).
-        tracking: moving-obstacle tracking (:func:`make_tracker`); ``None`` (default): on
-            where the scenario has moving obstacles, so a static scenario runs exactly as
-            without it.
+        tracking: moving-obstacle tracking (:func:`make_tracker`; ``None``: where it moves).
 
     Returns:
         The :class:`Episode`; ``options["preset"]`` and ``["preset_hash"]`` name the preset.
@@ -593,8 +595,6 @@ def simulate(
         stop_on_contact=stop_on_contact, stuck_time=stuck_time, stuck_distance=stuck_distance,
         world_seed=world_seed, inside_margin=inside_margin, voxel=voxel, memory=memory,
         preset=preset, tracking=tracking))
-    timing = dict.fromkeys(("sensor", "guide", "controller", "physics", "record"), 0.0)
-    trace, outcome, t = _run(lp, record, timing, time.perf_counter)
-    ep = _episode(lp, trace, outcome, t, method, solver, record)
-    ep.timing = {**timing, "total": time.perf_counter() - t_start}
-    return ep
+    trace, outcome, t = _run(lp, record, timing := dict.fromkeys(
+        ("sensor", "guide", "controller", "physics", "record"), 0.0), time.perf_counter)
+    return _episode(lp, trace, outcome, t, method, solver, record, timing, t_start)

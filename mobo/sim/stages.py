@@ -62,6 +62,8 @@ class Perception:
         guided: a guide stage set ``target``.
         velocities: (M, 2) velocity of each point [m/s] (robot-frame axes), row for row
             with ``points``, or ``None`` (every point static; no tracking stage ran).
+        stale: (K, 3) discs (x [m], y [m], radius [m], robot frame) where remembered
+            returns are stale (a moving object has left them), or ``None``.
 
     """
 
@@ -75,6 +77,7 @@ class Perception:
     sensed: int = 0
     guided: bool = False
     velocities: np.ndarray | None = None
+    stale: np.ndarray | None = None
 
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
         """The raw scan (angles [rad], ranges [m]).
@@ -214,7 +217,8 @@ class ObstacleMemoryStage:
     """Add the remembered returns of an :class:`~mobo.sim.memory.ObstacleMemory`.
 
     The scan is stored (world frame) and the returns of earlier scans still remembered are
-    appended in the current robot frame.
+    appended in the current robot frame, except those inside ``Perception.stale`` (places a
+    moving object has left).
     """
 
     memory: ObstacleMemory
@@ -226,6 +230,9 @@ class ObstacleMemoryStage:
         angles, ranges = p.scan()
         self.memory.update(p.t, p.sensor_pose, angles, ranges)
         old = self.memory.points(p.pose, before=p.t)
+        if old.shape[0] and p.stale is not None and p.stale.shape[0]:
+            d2 = ((old[:, None, :] - p.stale[None, :, :2]) ** 2).sum(axis=2)
+            old = old[~(d2 <= p.stale[None, :, 2] ** 2).any(axis=1)]
         if not old.shape[0]:
             return p
         vel = None if p.velocities is None else np.vstack((p.velocities, np.zeros_like(old)))
@@ -239,7 +246,9 @@ class TrackingStage:
 
     Runs on the fresh readings, which are the scan's returns in ray order (place it before
     :class:`ObstacleMemoryStage`, whose remembered returns are static, and any filtering
-    stage); sets ``Perception.velocities`` row for row.
+    stage); sets ``Perception.velocities`` row for row, appends the predicted points of
+    moving objects out of sight (:meth:`~mobo.sim.tracking.Tracker.ghosts`) and sets
+    ``Perception.stale`` (:meth:`~mobo.sim.tracking.Tracker.stale`).
     """
 
     tracker: Tracker
@@ -252,7 +261,11 @@ class TrackingStage:
         pts = np.asarray(p.points, float).reshape(-1, 2)
         whole = int(np.isfinite(ranges).sum()) == pts.shape[0]  # not with no_return="max"
         vel = self.tracker.update(p.t, p.pose, pts, ranges if whole else None)
-        return dataclasses.replace(p, velocities=vel)
+        gp, gv = self.tracker.ghosts(p.pose)
+        if gp.shape[0]:
+            pts, vel = np.vstack((pts, gp)), np.vstack((vel, gv))
+        return dataclasses.replace(p, points=pts, velocities=vel,
+                                   stale=self.tracker.stale(p.pose))
 
 
 @runtime_checkable

@@ -20,7 +20,9 @@ does) and
 4. **births** a track for every unassociated object cluster farther than ``max_jump`` from
    every updated track (velocity 0 with standard deviation ``birth_speed``; a nearer
    cluster is a fragment of that track's object and shares its velocity), and **deaths**:
-   a track not updated for ``max_age`` seconds is dropped; at most ``max_tracks`` tracks
+   a track not updated for ``max_age`` seconds is dropped (a moving one after ``coast``
+   seconds: meanwhile it is predicted, :meth:`Tracker.ghosts`, and the returns it left in
+   the obstacle memory are stale, :meth:`Tracker.stale`); at most ``max_tracks`` tracks
    are kept (the least recently updated go first).
 
 A track is **moving** once it has ``confirm`` updates, its speed estimate u is at least
@@ -165,6 +167,8 @@ class Track:
         ident: the track's number (birth order).
         views: the viewpoint velocities (3, 2) [m/s] of its recent updates, newest last
             (:func:`viewpoint_velocity`).
+        moving: it was moving at its last update (:meth:`Tracker.is_moving`).
+        path: its estimated centres (2,) [m] at its recent updates, newest last.
 
     """
 
@@ -174,6 +178,8 @@ class Track:
     last: float
     ident: int
     views: list[NDArray[np.float64]] = field(default_factory=list)
+    moving: bool = False
+    path: list[NDArray[np.float64]] = field(default_factory=list)
 
     def predict(self, dt: float, q: float) -> None:
         """Constant-velocity prediction over ``dt`` [s], white acceleration density ``q``."""
@@ -234,6 +240,11 @@ class Tracker:
             the range limit cutting a surface (> 0; :meth:`truncated`).
         occlusion: a neighbouring return nearer than a cluster end by more than this [m] may
             hide its continuation (>= 0).
+        coast: how long a moving track survives without an update [s] (> 0; it is predicted
+            meanwhile: :meth:`ghosts`).
+        ghost_points: points of a coasting moving track's circle (>= 1).
+        trail_margin: remembered returns within ``object_radius`` plus this of a moving
+            track's recent centres are dropped [m] (>= 0; :meth:`stale`).
         viewpoint_window: how many recent updates' viewpoint velocities a track keeps (>= 1;
             about the filter's memory: its velocity is an average of that many cycles).
 
@@ -262,6 +273,9 @@ class Tracker:
     edge_range: float = 0.5
     occlusion: float = 0.1
     viewpoint_window: int = 60
+    coast: float = 2.0
+    ghost_points: int = 8
+    trail_margin: float = 0.1
     _tracks: list[Track] = field(init=False, repr=False)
     _now: float = field(init=False, repr=False, default=-math.inf)
     _born: int = field(init=False, repr=False, default=0)
@@ -270,16 +284,17 @@ class Tracker:
     def __post_init__(self) -> None:
         for name in ("link", "max_extent", "shape", "accel", "birth_speed", "gate",
                      "max_jump", "sigma", "min_speed", "significance", "max_age", "growth",
-                     "edge_range", "occlusion", "trusted_range", "object_radius"):
+                     "edge_range", "occlusion", "trusted_range", "object_radius", "coast",
+                     "trail_margin"):
             x = getattr(self, name)
             strict = name not in ("sigma", "min_speed", "significance", "growth", "occlusion",
-                                  "object_radius")
+                                  "object_radius", "trail_margin")
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
                     or x < 0 or (strict and x == 0):
                 raise ConfigError(f"tracking.{name}", f"must be a finite number "
                                   f"{'>' if strict else '>='} 0, got {x!r}")
             setattr(self, name, float(x))
-        for name in ("confirm", "max_tracks", "viewpoint_window"):
+        for name in ("confirm", "max_tracks", "viewpoint_window", "ghost_points"):
             x = getattr(self, name)
             if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
                 raise ConfigError(f"tracking.{name}", f"must be an integer >= 1, got {x!r}")
@@ -310,7 +325,8 @@ class Tracker:
         return {k: getattr(self, k) for k in (
             "link", "max_extent", "sigma", "band", "growth", "shape", "accel", "birth_speed",
             "gate", "max_jump", "confirm", "min_speed", "significance", "max_age", "max_tracks",
-            "object_radius", "trusted_range", "edge_range", "occlusion", "viewpoint_window")}
+            "object_radius", "trusted_range", "edge_range", "occlusion", "viewpoint_window",
+            "coast", "ghost_points", "trail_margin")}
 
     def is_moving(self, tr: Track) -> bool:
         """Whether a track moves: confirmed, fast enough and significantly so."""
@@ -374,16 +390,60 @@ class Tracker:
         self._views(world, labels, origin, self._ego(pose, dt),
                     {k: v for k, v in owner.items() if k not in fragments},
                     self._rays(ranges, pts.shape[0]))
-        self._tracks = [tr for tr in self._tracks if tr.last >= t - self.max_age - 1e-9]
+        for tr in owner.values():
+            tr.moving = self.is_moving(tr)
+            tr.path.append(tr.x[:2].copy())
+            del tr.path[:-self.viewpoint_window]
+        self._tracks = [tr for tr in self._tracks if tr.last >= t - (
+            self.coast if tr.moving else self.max_age) - 1e-9]
         if len(self._tracks) > self.max_tracks:
             self._tracks.sort(key=lambda tr: -tr.last)
             del self._tracks[self.max_tracks:]
         vel = np.zeros_like(pts)
         for label, tr in owner.items():
-            if self.is_moving(tr):
+            if tr.moving:
                 ux, uy = float(tr.x[2]), float(tr.x[3])
                 vel[labels == label] = (c * ux + s * uy, -s * ux + c * uy)
         return vel
+
+    def ghosts(self, pose: Pose) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Points and velocities (M, 2) of the moving tracks not seen at the last update.
+
+        A moving object that left the fan (or is hidden) is still somewhere: each coasting
+        moving track gives ``ghost_points`` points on a circle of ``object_radius`` around
+        its predicted centre, with its velocity, in the frame of ``pose`` [m, m/s].
+        """
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        ang = np.linspace(0.0, 2.0 * math.pi, self.ghost_points, endpoint=False)
+        ring = self.object_radius * np.column_stack((np.cos(ang), np.sin(ang)))
+        pts, vel = [], []
+        for tr in self._tracks:
+            if not tr.moving or tr.last >= self._now:
+                continue
+            w = tr.x[:2] + ring - (x, y)
+            pts.append(np.column_stack((c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1])))
+            u = (c * tr.x[2] + s * tr.x[3], -s * tr.x[2] + c * tr.x[3])
+            vel.append(np.tile(u, (self.ghost_points, 1)))
+        if not pts:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        return np.vstack(pts), np.vstack(vel)
+
+    def stale(self, pose: Pose) -> NDArray[np.float64]:
+        """Discs (K, 3) (x [m], y [m], radius [m]) in the frame of ``pose`` a moving track left.
+
+        Its recent centres and its current one, radius ``object_radius + trail_margin``:
+        remembered returns there are the object's own, at places it has left
+        (:class:`~mobo.sim.stages.ObstacleMemoryStage` drops them).
+        """
+        x, y, th = pose
+        c, s = math.cos(th), math.sin(th)
+        cen = [p for tr in self._tracks if tr.moving for p in (*tr.path, tr.x[:2])]
+        if not cen:
+            return np.zeros((0, 3))
+        w = np.array(cen) - (x, y)
+        return np.column_stack((c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1],
+                                np.full(w.shape[0], self.object_radius + self.trail_margin)))
 
     def _rays(self, ranges: NDArray[np.float64] | None, n: int
               ) -> tuple[NDArray[np.float64], NDArray[np.intp]] | None:
