@@ -25,20 +25,22 @@ does) and
    the obstacle memory are stale, :meth:`Tracker.stale`); at most ``max_tracks`` tracks
    are kept (the least recently updated go first).
 
-A track is **moving** once it has ``confirm`` updates, its speed estimate u is at least
-``min_speed`` and significantly outside the hull of 0 and the *viewpoint velocities* u_s
-(squared Mahalanobis distance under P_v, the velocity covariance, at least ``significance``:
-:func:`hull_distance`). u_s is how the visible patch of a *static* surface would slide as
-the robot moves (the aperture effect: a wall seen from a moving robot shows a cluster that
-travels with the robot): :func:`viewpoint_velocity`, of each of the last
-``viewpoint_window`` updates (the filter's estimate of a static patch is an average of its
-past apparent velocities, inside their hull); the robot's own velocity comes from the
-odometry poses of successive updates. Only returns of a moving track's cluster get a
-velocity (the track's, rotated into the robot frame); every other return, structure
-included, gets exactly 0, so a static world gives zeros (the controller's static path,
-``Observation(point_velocities=None)``). Everything is deterministic (no random numbers). An
-object moving the way a static surface's patch would slide (e.g. alongside the robot, at its
-speed) is not told from one: it stays static, as without tracking.
+A track is **moving** while it is within ``trusted_range + object_radius`` of the robot and
+seen with at least ``min_returns`` returns (fewer do not tell which way the surface runs),
+has ``confirm`` updates, its speed estimate u is at least ``min_speed`` and significantly
+outside the hull of 0 and the *viewpoint velocities* u_s (squared Mahalanobis distance under
+P_v, the velocity covariance, at least ``significance``: :func:`hull_distance`). u_s is how
+the visible patch of a *static* surface would slide as the robot moves (the aperture effect:
+a wall seen from a moving robot shows a cluster that travels with the robot):
+:func:`viewpoint_velocity`, of each of the last ``viewpoint_window`` updates (the filter's
+estimate of a static patch is an average of its past apparent velocities, inside their
+hull); the robot's own velocity comes from the odometry poses of successive updates. Only
+returns of a moving track's cluster get a velocity (the track's, rotated into the robot
+frame); every other return, structure included, gets exactly 0, so a static world gives
+zeros (the controller's static path, ``Observation(point_velocities=None)``). Everything is
+deterministic (no random numbers). An object moving the way a static surface's patch would
+slide (e.g. alongside the robot, at its speed) is not told from one: it stays static, as
+without tracking.
 """
 
 from __future__ import annotations
@@ -228,14 +230,16 @@ class Tracker:
         gate: chi-square gate of the association (2 dof; 9.21 is 99 %) (> 0).
         max_jump: farthest a centroid may be from its prediction [m] (> 0).
         confirm: updates before a track may move (>= 1).
+        min_returns: fewest returns of a cluster that may move (>= 1).
         min_speed: slowest speed that moves a point [m/s] (>= 0).
         significance: chi-square level of the speed (2 dof; 13.8 is 99.9 %) (>= 0).
         max_age: how long a track survives without an update [s] (> 0).
         max_tracks: most tracks kept (>= 1).
         object_radius: a tracked object's assumed radius [m] (>= 0; its centre is that far
             behind the seen face).
-        trusted_range: a track is measured only while its predicted centre is nearer than
-            this plus ``object_radius`` [m] (> 0; :meth:`_associate`).
+        trusted_range: a track is measured with its plain noise only while its predicted
+            centre is nearer than this plus ``object_radius`` [m] (> 0; :meth:`_associate`).
+        far_noise: the extra noise [m] of a farther track's measurement (>= 0).
         edge_range: a cluster end at least this far [m] next to a ray without a return may be
             the range limit cutting a surface (> 0; :meth:`truncated`).
         occlusion: a neighbouring return nearer than a cluster end by more than this [m] may
@@ -264,12 +268,14 @@ class Tracker:
     gate: float = 9.21
     max_jump: float = 0.25
     confirm: int = 10
+    min_returns: int = 3
     min_speed: float = 0.04
     significance: float = 13.8
     max_age: float = 0.3
     max_tracks: int = 32
     object_radius: float = 0.15
     trusted_range: float = 0.55
+    far_noise: float = 0.15
     edge_range: float = 0.5
     occlusion: float = 0.1
     viewpoint_window: int = 60
@@ -285,16 +291,16 @@ class Tracker:
         for name in ("link", "max_extent", "shape", "accel", "birth_speed", "gate",
                      "max_jump", "sigma", "min_speed", "significance", "max_age", "growth",
                      "edge_range", "occlusion", "trusted_range", "object_radius", "coast",
-                     "trail_margin"):
+                     "trail_margin", "far_noise"):
             x = getattr(self, name)
             strict = name not in ("sigma", "min_speed", "significance", "growth", "occlusion",
-                                  "object_radius", "trail_margin")
+                                  "object_radius", "trail_margin", "far_noise")
             if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
                     or x < 0 or (strict and x == 0):
                 raise ConfigError(f"tracking.{name}", f"must be a finite number "
                                   f"{'>' if strict else '>='} 0, got {x!r}")
             setattr(self, name, float(x))
-        for name in ("confirm", "max_tracks", "viewpoint_window", "ghost_points"):
+        for name in ("confirm", "max_tracks", "viewpoint_window", "ghost_points", "min_returns"):
             x = getattr(self, name)
             if isinstance(x, bool) or not isinstance(x, int | np.integer) or x < 1:
                 raise ConfigError(f"tracking.{name}", f"must be an integer >= 1, got {x!r}")
@@ -326,7 +332,7 @@ class Tracker:
             "link", "max_extent", "sigma", "band", "growth", "shape", "accel", "birth_speed",
             "gate", "max_jump", "confirm", "min_speed", "significance", "max_age", "max_tracks",
             "object_radius", "trusted_range", "edge_range", "occlusion", "viewpoint_window",
-            "coast", "ghost_points", "trail_margin")}
+            "coast", "ghost_points", "trail_margin", "far_noise", "min_returns")}
 
     def is_moving(self, tr: Track) -> bool:
         """Whether a track moves: confirmed, fast enough and significantly so."""
@@ -390,8 +396,12 @@ class Tracker:
         self._views(world, labels, origin, self._ego(pose, dt),
                     {k: v for k, v in owner.items() if k not in fragments},
                     self._rays(ranges, pts.shape[0]))
-        for tr in owner.values():
-            tr.moving = self.is_moving(tr)
+        size = np.bincount(labels, minlength=1) if labels.size else np.zeros(1, int)
+        for label, tr in owner.items():
+            if label in fragments:
+                continue
+            near = float(np.hypot(*(tr.x[:2] - origin))) <= self.trusted_range + self.object_radius
+            tr.moving = near and size[label] >= self.min_returns and self.is_moving(tr)
             tr.path.append(tr.x[:2].copy())
             del tr.path[:-self.viewpoint_window]
         self._tracks = [tr for tr in self._tracks if tr.last >= t - (
@@ -553,12 +563,12 @@ class Tracker:
                    t: float, origin: NDArray[np.float64]) -> tuple[dict[int, Track], set[int]]:
         """Gate, pair (nearest first), correct; birth the rest.
 
-        A paired track is corrected only while its *predicted* centre is within
-        ``trusted_range + object_radius`` of the robot (``origin``): farther returns are
-        kept by the sensor only when their noise is negative (its range limit), so their
-        mean is biased toward the robot and a static object would seem to move away as the
-        robot approaches; deciding by the prediction keeps the decision independent of the
-        noise.
+        A paired track is measured with its plain noise only while its *predicted* centre is
+        within ``trusted_range + object_radius`` of the robot (``origin``), else with
+        ``far_noise`` more: farther returns are kept by the sensor only when their noise is
+        negative (its range limit), so their mean is biased toward the robot and a static
+        object would seem to move away as the robot approaches; deciding by the prediction
+        keeps the decision independent of the noise.
 
         Returns:
             Cluster label -> its track, and the labels of the fragments (clusters given to
@@ -581,10 +591,9 @@ class Tracker:
                 continue
             z, r = objects[label]
             tr = self._tracks[i]
-            if float(np.hypot(*(tr.x[:2] - origin))) <= self.trusted_range + self.object_radius:
-                tr.correct(z, r, t)
-            else:
-                tr.last = t  # seen, but too far to be measured without bias
+            far = float(np.hypot(*(tr.x[:2] - origin))) > self.trusted_range + self.object_radius
+            # too far to be measured without bias: followed loosely (never significant)
+            tr.correct(z, r + (self.far_noise ** 2 if far else 0.0) * np.eye(2), t)
             owner[label] = tr
             used.add(i)
         fragments: set[int] = set()
