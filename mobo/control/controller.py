@@ -29,6 +29,7 @@ from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.inside import project_inside
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
+from mobo.control.moving import prediction_horizon, swept_points
 from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible, follow_speed
@@ -42,7 +43,7 @@ from mobo.types import (
     RobotSpec,
     Status,
     as_goal,
-    as_points,
+    as_moving_points,
     integer,
     number,
     positive,
@@ -399,13 +400,15 @@ class Controller:
         """
         if not isinstance(obs, Observation):
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
-        pts, dropped = as_points(obs.points)
+        pts, vel, dropped = as_moving_points(obs.points, obs.point_velocities)
         if self.inside_distance is not None:
             pts = project_inside(pts, self.inside_distance)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
             v, omega, _as_pose(obs.pose), self._prev[0])
+        if vel is not None:  # moving points: their swept paths (mobo.control.moving)
+            pts = swept_points(pts, vel, prediction_horizon(self.robot))
         if self.robot.dead_time > 0:
             pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
                                       self.robot.dead_time)
