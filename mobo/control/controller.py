@@ -29,7 +29,7 @@ from mobo.control.horizon import HorizonConfig, HorizonPlanner, check_horizon
 from mobo.control.inside import project_inside
 from mobo.control.methods import METHODS
 from mobo.control.methods.base import Method
-from mobo.control.moving import prediction_horizon, swept_points
+from mobo.control.moving import evade, prediction_horizon, swept_points, threat
 from mobo.control.pointset import Reduction, reduce_points
 from mobo.control.recovery import Recovery, RecoverySettings
 from mobo.control.safety import SafetyFilter, admissible, follow_speed
@@ -139,6 +139,23 @@ def predict_frame(points: np.ndarray, goal: np.ndarray, v: float, omega: float,
     moved = np.column_stack((c * dx + s * dy, -s * dx + c * dy))
     gx, gy = float(goal[0]) - x, float(goal[1]) - y
     return moved, np.array([c * gx + s * gy, -s * gx + c * gy])
+
+
+def _predict_moving(points: np.ndarray, goal: np.ndarray, vel: np.ndarray | None,
+                    prev: tuple[float, float], dead_time: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """:func:`predict_frame` for points that may move: (points, goal, velocities).
+
+    Moving points first advance ``u dead_time``; velocities turn with the frame.
+    """
+    if vel is None:
+        pts, g = predict_frame(points, goal, prev[0], prev[1], dead_time)
+        return pts, g, None
+    pts, g = predict_frame(points + vel * dead_time, goal, prev[0], prev[1], dead_time)
+    th = float(prev[1]) * dead_time
+    c, sn = math.cos(th), math.sin(th)
+    turned = np.column_stack((c * vel[:, 0] + sn * vel[:, 1], -sn * vel[:, 0] + c * vel[:, 1]))
+    return pts, g, turned
 
 
 class Controller:
@@ -407,11 +424,13 @@ class Controller:
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
             v, omega, _as_pose(obs.pose), self._prev[0])
-        if vel is not None:  # moving points: their swept paths (mobo.control.moving)
-            pts = swept_points(pts, vel, prediction_horizon(self.robot))
         if self.robot.dead_time > 0:
-            pts, goal = predict_frame(pts, goal, self._prev[0], self._prev[1],
-                                      self.robot.dead_time)
+            pts, goal, vel = _predict_moving(pts, goal, vel, self._prev, self.robot.dead_time)
+        danger = None
+        if vel is not None:  # moving points: the evasion rule, else their swept paths
+            danger = threat(pts, vel, self.geometry_spec.radius)
+            if danger is None:
+                pts = swept_points(pts, vel, prediction_horizon(self.robot))
             if corridor is not None and corridor.segments.shape[0]:
                 trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
                                          self._prev[0], self._prev[1], self.robot.dead_time)
@@ -423,7 +442,7 @@ class Controller:
             margin += red.inflation
             outline = None if outline is None else outline.inflated(red.inflation)
         s = Situation(red.points, goal, v, omega, self._prev[0], self._prev[1], spec,
-                      self.sensing_range, margin, corridor, outline)
+                      self.sensing_range, margin, corridor, outline, danger)
         return s, dataclasses.replace(red, non_finite=dropped)
 
     def _filter(self, s: Situation) -> SafetyFilter:
@@ -511,8 +530,14 @@ class Controller:
         memo = self._brake_memo
         if memo is not None and memo[0] is s and memo[1] == window:
             return memo[2]
-        out = self._filter(s).brake(s.points, window, self._freest_turn(s, window),
-                                    corridor=s.corridor)
+        safety, prefer, th = self._filter(s), self._freest_turn(s, window), s.threat
+        out = safety.brake(s.points, window, prefer, corridor=s.corridor,
+                           extra=None if th is None else th.admits)
+        if th is not None and not out[2]:  # the evasion brake: out of the moving path
+            vg, wg = window.grid(*safety.shape, (window.v_lo,), (prefer,))
+            best = evade(lambda a, b: safety.safe(a, b, s.points, corridor=s.corridor),
+                         th, vg, wg, prefer)
+            out = out if best is None else (best[0], best[1], False)
         self._brake_memo = (s, window, out)
         return out
 

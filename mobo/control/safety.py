@@ -297,7 +297,15 @@ class SafetyFilter:
 
         ``cands.distance`` is capped at the sensing range L; where a candidate's stopping
         distance exceeds L (or the outline is not the spec's disc) the arc is recomputed.
+        With a moving threat (``situation.threat``) the predicted clearance must hold too
+        (the evasion rule, :class:`mobo.control.moving.Threat`).
         """
+        ok = self._admissible_static(cands)
+        threat = cands.situation.threat
+        return ok if threat is None else ok & threat.admits(cands.v, cands.omega)
+
+    def _admissible_static(self, cands: Candidates) -> Mask:
+        """:meth:`admissible` against the situation's points (no moving threat)."""
         v, omega = cands.v, cands.omega
         pts, corridor = cands.situation.points, cands.situation.corridor
         if not self.is_disc:

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance
+from mobo.control.moving import Threat
 from mobo.control.trail import Corridor
 from mobo.types import RobotSpec
 
@@ -45,6 +46,9 @@ class Situation:
         footprint: the outline the free arcs are computed for, inflated by the margin
             (``None``: the disc of ``spec.radius``; a polygon's ``spec.radius`` is then its
             circumscribed disc, the NLP back ends' conservative surrogate).
+        threat: moving points whose paths enter the disc while the robot stands (the
+            evasion rule, :class:`mobo.control.moving.Threat`: the safety filter also asks
+            for the predicted clearance); ``None``: no such point.
 
     """
 
@@ -59,6 +63,7 @@ class Situation:
     safety_margin: float = 0.0
     corridor: Corridor | None = None
     footprint: Footprint | None = None
+    threat: Threat | None = None
 
     @cached_property
     def theta_target(self) -> float:

@@ -143,8 +143,11 @@ def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None,
                                 f"got {memory!r}")
 
 
-def make_tracker(tracking: bool | dict[str, Any] | Tracker | None,
-                 moving: bool) -> Tracker | None:
+#: What ``simulate``'s ``tracking`` takes (:func:`make_tracker`).
+TrackingOption = bool | dict[str, Any] | Tracker | None
+
+
+def make_tracker(tracking: TrackingOption, moving: bool) -> Tracker | None:
     """The moving-obstacle tracker of an episode from ``simulate``'s ``tracking`` argument.
 
     Args:
@@ -594,8 +597,7 @@ def simulate(
     voxel: float | _FromPreset = FROM_PRESET,
     memory: bool | dict[str, Any] | ObstacleMemory | None | _FromPreset = FROM_PRESET,
     guide: bool | dict[str, Any] | WaypointGuide | None = False,
-    preset: str | Preset | None = None, log: Any = None,
-    tracking: bool | dict[str, Any] | Tracker | None = None,
+    preset: str | Preset | None = None, log: Any = None, tracking: TrackingOption = None,
 ) -> Episode:
     """Run one closed-loop episode (the module docstring lists the steps of a period).
 
