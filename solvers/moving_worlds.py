@@ -86,7 +86,7 @@ def scenario_of(name: str, ring: int | None) -> Scenario:
         scn = load_scenario(name)
     if ring is None:
         return scn
-    params = {**scn.sensor.params, "n_rays": ring, "fov_deg": 360.0}
+    params = {**scn.sensor.params, "n_rays": ring, "fov": 2.0 * math.pi}
     return dataclasses.replace(scn, sensor=dataclasses.replace(scn.sensor, params=params))
 
 
