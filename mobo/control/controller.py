@@ -426,15 +426,15 @@ class Controller:
             v, omega, _as_pose(obs.pose), self._prev[0])
         if self.robot.dead_time > 0:
             pts, goal, vel = _predict_moving(pts, goal, vel, self._prev, self.robot.dead_time)
+            if corridor is not None and corridor.segments.shape[0]:
+                trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
+                                         self._prev[0], self._prev[1], self.robot.dead_time)
+                corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         danger = None
         if vel is not None:  # moving points: the evasion rule, else their swept paths
             danger = threat(pts, vel, self.geometry_spec.radius)
             if danger is None:
                 pts = swept_points(pts, vel, prediction_horizon(self.robot))
-            if corridor is not None and corridor.segments.shape[0]:
-                trail, _ = predict_frame(corridor.segments.reshape(-1, 2), goal,
-                                         self._prev[0], self._prev[1], self.robot.dead_time)
-                corridor = dataclasses.replace(corridor, segments=trail.reshape(-1, 2, 2))
         red = reduce_points(pts, self.geometry_spec, self.sensing_range, self.horizon)
         spec, margin, outline = self.geometry_spec, self.safety_margin, self.footprint
         if red.inflation > 0:
