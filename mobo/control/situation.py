@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mobo.control.footprint import Footprint
 from mobo.control.geometry import arc_distance
+from mobo.control.moving import Threat
 from mobo.control.trail import Corridor
 from mobo.types import RobotSpec
 
@@ -47,6 +48,9 @@ class Situation:
             circumscribed disc, the NLP back ends' conservative surrogate).
         standoff: how far [m] beyond the bare radius the filter's recovery reaches (at
             least ``safety_margin``; :mod:`mobo.control.standoff`).
+        threat: moving points whose paths enter the disc while the robot stands (the
+            evasion rule, :class:`mobo.control.moving.Threat`: the safety filter also asks
+            for the predicted clearance); ``None``: no such point.
 
     """
 
@@ -62,6 +66,7 @@ class Situation:
     corridor: Corridor | None = None
     footprint: Footprint | None = None
     standoff: float = 0.0
+    threat: Threat | None = None
 
     @cached_property
     def theta_target(self) -> float:

@@ -11,10 +11,12 @@ preset (:mod:`mobo.sim.presets`); the outcome rules are :mod:`mobo.sim.terminati
 
 1. the sensor is read at ``plant.sensor_pose()`` into the frame ``plant.pose()`` (a
    :class:`~mobo.sim.stages.Perception`; the raw scan too when a stage needs it);
-2. the observation stages run in order (:func:`build_stages`: obstacle memory, scan-map
-   update, inside-body projection, guide waypoint, decimation; with a memory the projection
-   runs before it, on the fresh readings only);
-3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega))``, then
+2. the observation stages run in order (:func:`build_stages`: moving-obstacle tracking on
+   the fresh readings, obstacle memory, scan-map update, inside-body projection, guide
+   waypoint, decimation; with a memory the projection runs before it, on the fresh readings
+   only);
+3. ``cmd = controller.step(Observation(points, target in the robot frame, v, omega,
+   point_velocities, pose))``, then
    ``plant.apply(cmd.v, cmd.omega)``;
 4. ``substeps`` physics substeps of ``T / substeps`` (<= 1/200 s): ``plant.substep(dt)``,
    ``world.step_moving(dt, t)``, ``space.step(dt)``;
@@ -59,6 +61,7 @@ from mobo.sim.stages import (
     Perception,
     ScanMapper,
     Stage,
+    TrackingStage,
     WaypointGuide,
     project_inside,
     run_stages,
@@ -74,12 +77,13 @@ from mobo.sim.termination import (
     Termination,
     Timeout,
 )
+from mobo.sim.tracking import Tracker
 from mobo.types import Observation, point_to_frame
 
 __all__ = [
     "FROM_PRESET", "GUIDE_MODES", "MAX_SUBSTEP", "OUTCOMES", "STUCK_DISTANCE", "STUCK_TIME",
     "Contact", "Episode", "build_stages", "default_behaviours", "episode_seed", "make_guide",
-    "make_memory", "project_inside", "simulate",
+    "make_memory", "make_tracker", "project_inside", "simulate",
 ]
 
 #: Largest physics substep [s] (the issue: <= 1/200 s).
@@ -139,6 +143,41 @@ def make_memory(memory: bool | dict[str, Any] | ObstacleMemory | None,
                                 f"got {memory!r}")
 
 
+#: What ``simulate``'s ``tracking`` takes (:func:`make_tracker`).
+TrackingOption = bool | dict[str, Any] | Tracker | None
+
+
+def make_tracker(tracking: TrackingOption, moving: bool) -> Tracker | None:
+    """The moving-obstacle tracker of an episode from ``simulate``'s ``tracking`` argument.
+
+    Args:
+        tracking: ``True`` (the :class:`~mobo.sim.tracking.Tracker` defaults), a dict of its
+            parameters, a ``Tracker`` (reset and used as is), ``False`` (none) or ``None``:
+            the defaults where the world has moving obstacles, else none.
+        moving: the world has moving obstacles.
+
+    Raises:
+        ConfigError: any other value, or a bad tracker parameter.
+
+    """
+    if tracking is None:
+        tracking = moving
+    if tracking is False:
+        return None
+    if tracking is True:
+        return Tracker()
+    if isinstance(tracking, Tracker):
+        tracking.reset()
+        return tracking
+    if isinstance(tracking, dict):
+        try:
+            return Tracker(**tracking)
+        except TypeError as e:
+            raise ConfigError("tracking", f"unknown parameter in {sorted(tracking)}: {e}") from e
+    raise ConfigError("tracking", f"must be True, False, None, a dict or a Tracker, "
+                                  f"got {tracking!r}")
+
+
 def make_guide(guide: bool | dict[str, Any] | WaypointGuide | None, outlines: Any,
                start: tuple[float, float], goal: tuple[float, float],
                radius: float, plant: str = "cylinder",
@@ -188,12 +227,14 @@ def make_guide(guide: bool | dict[str, Any] | WaypointGuide | None, outlines: An
 
 def build_stages(preset: Preset, radius: float,
                  memory: ObstacleMemory | None = None, guide: WaypointGuide | None = None,
-                 inside_margin: float | None = None, voxel: float = 0.0) -> list[Stage]:
+                 inside_margin: float | None = None, voxel: float = 0.0,
+                 tracker: Tracker | None = None) -> list[Stage]:
     """The observation stages of an episode, in the loop's order.
 
-    Obstacle memory, the guide's map update (a guide with ``update(t, sensor_pose, angles,
-    ranges)``), inside-body projection to ``radius + inside_margin``, the guide's waypoint,
-    decimation with cell ``voxel``. Stages whose setting is off are left out. With a memory
+    Tracking (on the fresh readings, before anything moves or adds points), obstacle memory,
+    the guide's map update (a guide with ``update(t, sensor_pose, angles, ranges)``),
+    inside-body projection to ``radius + inside_margin``, the guide's waypoint, decimation
+    with cell ``voxel``. Stages whose setting is off are left out. With a memory
     the projection comes before it and moves the fresh readings only; the memory stores no
     return inside the projection's ring and forgets what lies inside the disc (with the
     memory's ``body_slack``; :class:`~mobo.sim.stages.ObstacleMemoryStage`): remembered
@@ -206,10 +247,13 @@ def build_stages(preset: Preset, radius: float,
         guide: the guide or ``None``.
         inside_margin: the projection margin [m] (``None``: no projection).
         voxel: the decimation cell [m] (0: no decimation).
+        tracker: the moving-obstacle tracker or ``None``.
 
     """
     del preset
     stages: list[Stage] = []
+    if tracker is not None:
+        stages.append(TrackingStage(tracker))
     if memory is not None:
         if isinstance(guide, ScanMapper):
             stages.append(MapUpdate(guide))
@@ -271,6 +315,7 @@ class _Loop:
     opts: dict[str, Any]
     memory: ObstacleMemory | None
     guide: WaypointGuide | None
+    tracker: Tracker | None
     termination: Termination
     log: _ContactLog
     settings: dict[str, Any]
@@ -369,8 +414,9 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
                     scn.plant, pre)
     if isinstance(gd, ScanMapper):
         _check_scan(sensor, scn.sensor.kind, "guide")
+    tracker = make_tracker(kw.get("tracking"), bool(world.moving))
     stages = build_stages(pre, spec.radius, mem, gd, settings["inside_margin"],
-                          settings["voxel"])
+                          settings["voxel"], tracker)
     ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"],
                              getattr(sensor, "max_range", None),
                              settings["inside_margin"])
@@ -381,7 +427,7 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
         Stuck.over(settings["stuck_time"], settings["stuck_distance"], spec.period),
         ContactStop(bool(settings["stop_on_contact"])), Timeout.over(limit, spec.period))
     return _Loop(scn, pre, seed, limit, world, robot, sensor, n_sub, stages, ctrl, opts, mem,
-                 gd, termination, log, settings)
+                 gd, tracker, termination, log, settings)
 
 
 # ----------------------------------------------------------------------------- one period
@@ -456,7 +502,8 @@ def _run(lp: _Loop, record: bool, timing: dict[str, float], clock: Callable[[], 
         obs_goal = point_to_frame(p.target[0], p.target[1], pose)
         v_m, w_m = robot.velocity()
         c1 = clock()
-        obs = Observation(p.points, obs_goal, float(v_m), float(w_m), pose=pose)
+        obs = Observation(p.points, obs_goal, float(v_m), float(w_m), pose=pose,
+                          point_velocities=p.velocities)
         cmd = lp.ctrl.step(obs)
         c2 = clock()
         t_k, t = t, _advance(lp, k, cmd, dt)
@@ -502,6 +549,7 @@ def _options(lp: _Loop) -> dict[str, Any]:
                    {k: getattr(mem, k) for k in ("duration", "cell", "max_points", "max_range",
                                                  "keep_radius", "clear_width", "clear_margin",
                                                  "clear_sigmas", "body_slack")}),
+        "tracking": None if lp.tracker is None else lp.tracker.params(),
         "behaviours": [str(b.key()) for b in getattr(lp.ctrl, "behaviours", [])],
         "preset": lp.preset.name, "preset_hash": lp.preset.digest(),
     }
@@ -542,8 +590,8 @@ def simulate(
     scenario: Scenario | str | os.PathLike[str], method: str = "iwgp", plant: str | None = None,
     seed: int | None = None, solver: str = "ipopt",
     controller_options: dict[str, Any] | None = None,
-    plant_params: dict[str, Any] | None = None, record: bool = True, *,
-    controller: Any = None, substeps: int | None = None, time_limit: float | None = None,
+    plant_params: dict[str, Any] | None = None, record: bool = True, *, controller: Any = None,
+    substeps: int | None = None, time_limit: float | None = None,
     stop_on_contact: bool | _FromPreset = FROM_PRESET,
     stuck_time: float | _FromPreset = FROM_PRESET,
     stuck_distance: float | _FromPreset = FROM_PRESET, world_seed: int | None = None,
@@ -551,7 +599,7 @@ def simulate(
     voxel: float | _FromPreset = FROM_PRESET,
     memory: bool | dict[str, Any] | ObstacleMemory | None | _FromPreset = FROM_PRESET,
     guide: bool | dict[str, Any] | WaypointGuide | None = False,
-    preset: str | Preset | None = None, log: Any = None,
+    preset: str | Preset | None = None, log: Any = None, tracking: TrackingOption = None,
 ) -> Episode:
     """Run one closed-loop episode (the module docstring lists the steps of a period).
 
@@ -582,6 +630,7 @@ def simulate(
             ``begin(**header)``, ``cycle(obs, cmd, t=, pose=, waypoint=, sensed=)``,
             ``close(outcome, **end)`` and ``abort()``): it gets the header after set-up,
             every period, and the end; on an error it is aborted. It changes no episode.
+        tracking: moving-obstacle tracking (:func:`make_tracker`; ``None``: where it moves).
 
     Returns:
         The :class:`Episode`; ``options["preset"]`` and ``["preset_hash"]`` name the preset.
@@ -594,7 +643,7 @@ def simulate(
     kw = dict(controller=controller, substeps=substeps, time_limit=time_limit, guide=guide,
               stop_on_contact=stop_on_contact, stuck_time=stuck_time,
               stuck_distance=stuck_distance, world_seed=world_seed, inside_margin=inside_margin,
-              voxel=voxel, memory=memory, preset=preset)
+              voxel=voxel, memory=memory, preset=preset, tracking=tracking)
     return _simulate(lambda: _setup(scenario, method, plant, seed, solver, controller_options,
                                     plant_params, kw), method, solver, record, log)
 
