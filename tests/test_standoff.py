@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from mobo.control.controller import Controller
@@ -115,6 +115,7 @@ def _closest_over_stop(v: float, omega: float, points: np.ndarray) -> float:
                 max_size=12),
        st.floats(-1.5, 1.5), st.sampled_from(["weighted", "hierarchical", "iwgp", "goal"]),
        st.floats(-math.pi, math.pi))
+@example(raw=[(0.03125, 0.0546875)], omega=0.0, method="weighted", bearing=0.0)  # on the ring
 def test_no_command_closes_on_a_point_in_the_zone(raw: list[tuple[float, float]],
                                                    omega: float, method: str,
                                                    bearing: float) -> None:

@@ -54,6 +54,10 @@ if TYPE_CHECKING:  # the window and the candidates are only read
 BRAKE_GRID = (11, 31)
 #: Slack [m] of the safety test (rounding of the arc kernel).
 SAFETY_SLACK = 1e-12
+#: Rounding allowance [m] of the recovery zone's edge: a reading the inside projection moved
+#: exactly onto the ring (``radius + inside_margin``, the zone's edge) is inside the zone even
+#: when the radius sum rounds a hair below its distance.
+ZONE_SLACK = 1e-9
 #: How much closer [m] than its current clearance the robot may come to a point inside its
 #: safety margin in one step (rounding only: the clearance never shrinks).
 RECOVERY_SLACK = 1e-9
@@ -214,7 +218,7 @@ class SafetyFilter:
             if zone > self.margin:
                 outline = outline.inflated(zone - self.margin)
             return pts[outline.contains(pts)]
-        reach = self.spec.radius - self.margin + zone
+        reach = self.spec.radius - self.margin + zone + ZONE_SLACK
         return pts[np.einsum("ij,ij->i", pts, pts) <= reach ** 2]
 
     def recovery_outline(self, inside: np.ndarray) -> Footprint:
