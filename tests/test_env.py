@@ -48,7 +48,8 @@ def test_spaces_follow_the_sensor_and_the_plant():
     beams = scn.sensor.params["n_rays"]
     assert env.observation_space["scan"].shape == (beams,)
     spec = env.unwrapped.robot
-    assert env.action_space.low.tolist() == [0.0, -spec.omega_max]
+    assert spec.v_min < 0  # the snake preset's reverse gait
+    assert env.action_space.low.tolist() == [spec.v_min, -spec.omega_max]
     assert env.action_space.high.tolist() == [spec.v_max, spec.omega_max]
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
@@ -180,3 +181,33 @@ def test_missing_gymnasium_names_the_extra():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert 'pip install "mobo[gym]"' in out
+
+
+def test_mobo_observation_carries_the_pose_for_the_reverse_recovery():
+    """mobo_observation() has the pose: a reversing controller runs simulate's episode."""
+    import dataclasses
+
+    from mobo.sim.presets import get_preset
+
+    env = _make(scenario="corridor", plant="snake", time_limit=4.0)
+    spec = env.unwrapped.robot
+    assert spec == dataclasses.replace(spec, **get_preset("snake").spec) and spec.v_min < 0
+    ctrl = make_controller("iwgp", spec, "grid", budget=None)
+    assert ctrl.recovery is not None
+    ep = simulate("corridor", plant="snake", controller=ctrl, seed=1, solver="grid",
+                  record=False, time_limit=4.0)
+    ctrl.reset()
+    env.reset(seed=1)
+    poses = []
+
+    def policy(e, _obs):
+        o = e.unwrapped.mobo_observation()
+        poses.append(np.asarray(o.pose, float))
+        cmd = ctrl.step(o)
+        return np.array([cmd.v, cmd.omega])
+
+    _rollout(env, 1, policy)
+    mine = env.unwrapped.episode()
+    assert np.array_equal(np.array(poses), mine.pose[:len(poses)])
+    assert np.array_equal(mine.pose, ep.pose)
+    assert np.array_equal(mine.command, ep.command)

@@ -22,8 +22,11 @@ Spaces (SI units, robot frame: x forward, y left):
   :attr:`NavigateEnv.angles` (no return: ``max_range``); ``goal`` (2,) the goal [m];
   ``velocity`` (2,) measured (v [m/s], omega [rad/s]); ``sensor_pose`` (3,) the sensor in the
   robot frame (x [m], y [m], theta [rad]; it moves for the snake's head). ``float32``.
-* action ``Box`` (2,) ``float64``: (v [m/s], omega [rad/s]) within ``[0, v_max] x
-  [-omega_max, omega_max]`` of the plant's :class:`~mobo.types.RobotSpec` (clipped into it).
+* action ``Box`` (2,) ``float64``: (v [m/s], omega [rad/s]) within ``[min(0, v_min), v_max] x
+  [-omega_max, omega_max]`` of :attr:`NavigateEnv.robot`, the :class:`~mobo.types.RobotSpec`
+  ``simulate`` gives its controller (the plant's with the preset's ``spec``; clipped into it).
+  :meth:`NavigateEnv.mobo_observation` carries the robot's pose, so a controller that backs
+  out along its trail (:mod:`mobo.control.recovery`) sees what it sees in ``simulate``.
 
 ``terminated``: the episode ended as the rules of :mod:`mobo.sim.termination` say (arrived,
 contact with ``stop_on_contact``, stuck); ``truncated``: the scenario's time limit ran out.
@@ -34,6 +37,7 @@ minus :data:`CONTACT_PENALTY` for each contact that began in the period.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from typing import Any
@@ -113,17 +117,21 @@ class NavigateEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             inside_margin=FROM_PRESET, voxel=FROM_PRESET, memory=FROM_PRESET, preset=preset)
         self.randomize_world = bool(randomize_world)
         self._loop = self._build(None)
-        spec, sensor = self._loop.robot.spec, self._loop.sensor
+        sensor = self._loop.sensor
+        # the controller's spec, as simulate builds it: the plant's with the preset's overrides
+        # (the snake's reverse gait: v_min < 0, so the reverse recovery's commands pass)
+        spec = dataclasses.replace(self._loop.robot.spec, **self._loop.preset.spec)
         #: beam angles (B,) [rad] of ``obs["scan"]`` in the sensor frame (counter-clockwise)
         self.angles = np.asarray(sensor.angles, float).copy()
         #: the sensor's maximum range [m] (the scan's value for no return)
         self.max_range = float(sensor.max_range)
-        #: the plant's limits (the action space's bounds; ``spec`` is Gymnasium's EnvSpec)
+        #: the controller's limits: the plant's with the preset's ``spec`` overrides (the
+        #: action space's bounds; ``spec`` is Gymnasium's EnvSpec)
         self.robot = spec
         #: the plant's name (the scenario's unless ``plant`` was given)
         self.plant = self._loop.scn.plant
         self.observation_space = _observation_space(self.angles.size, self.max_range)
-        self._low = np.array([0.0, -spec.omega_max])
+        self._low = np.array([min(0.0, spec.v_min), -spec.omega_max])
         self._high = np.array([spec.v_max, spec.omega_max])
         self.action_space = spaces.Box(self._low, self._high, dtype=np.float64)
         self._trace: EpisodeBuilder | None = None
@@ -225,7 +233,7 @@ class NavigateEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._raw: Perception = raw
         self._p: Perception = p
         self._mobo_obs = Observation(p.points, point_to_frame(p.target[0], p.target[1], pose),
-                                     float(v_m), float(w_m))
+                                     float(v_m), float(w_m), pose=pose)
 
     def _observation(self) -> dict[str, np.ndarray]:
         raw = self._raw
