@@ -191,6 +191,23 @@ def test_defaults_preset_gives_the_bare_controller():
     ep = simulate("paper_fig5", method="iwgp", solver="grid", seed=0, record=False,
                   time_limit=1.0, preset="defaults")
     assert ep.options["preset"] == "defaults"
-    assert set(ep.options["controller"]) == {"sensor_range", "budget"}
+    assert set(ep.options["controller"]) == {"sensor_range", "fov", "budget"}
     heading = [b for b in ep.options["behaviours"] if "heading" in b.lower()]
     assert heading and str(defaults.heading_horizon(ROBOTS["cylinder"][0])) in heading[0]
+
+
+def test_the_loop_tells_the_controller_its_sensors_field_of_view():
+    """simulate passes the scenario sensor's fov (unseen is not free); an all-round one is none."""
+    from mobo import simulate
+    from mobo.sim.loop import _sensor_fov
+    from mobo.sim.scenario import load_scenario
+    from mobo.sim.sensors import Laser2D
+
+    ep = simulate("paper_fig5", method="weighted", solver="grid", seed=0, record=False,
+                  time_limit=0.5)
+    fov = load_scenario("paper_fig5").sensor.params["fov"]
+    assert ep.options["controller"]["fov"] == pytest.approx(fov) and fov < 2 * math.pi
+    assert _sensor_fov(Laser2D(fov=2 * math.pi, seed=0)) is None
+    assert _sensor_fov(Laser2D(fov=math.radians(270.0), seed=0)) == pytest.approx(
+        math.radians(270.0))
+    assert _sensor_fov(object()) is None

@@ -302,15 +302,18 @@ def _check_scan(sensor: Any, kind: str, option: str) -> None:
 def _controller(pre: Preset, spec: Any, method: str, solver: str,
                 controller_options: dict[str, Any] | None, controller: Any,
                 sensor_range: float | None = None, projected: bool = False,
-                ) -> tuple[Any, dict[str, Any]]:
+                fov: float | None = None) -> tuple[Any, dict[str, Any]]:
     opts = {**pre.controller, **(controller_options or {})}
     if "behaviours" not in opts and controller is None and pre.behaviours:
         # a preset without behaviours leaves them to the controller (mobo.control.defaults)
         opts["behaviours"] = pre.make_behaviours()
-    # what the loop knows of its sensor caps the derived range; its own inside projection
-    # stage (build_stages) replaces the controller's
+    # what the loop knows of its sensor caps the derived range and tells the blocked recovery
+    # what it cannot see (unseen is not free); its own inside projection stage (build_stages)
+    # replaces the controller's
     if sensor_range is not None:
         opts.setdefault("sensor_range", float(sensor_range))
+    if fov is not None:
+        opts.setdefault("fov", float(fov))
     if projected:
         opts.setdefault("inside_margin", None)
     mo = pre.method_options_for(method)
@@ -324,6 +327,12 @@ def _controller(pre: Preset, spec: Any, method: str, solver: str,
         controller = make_controller(method, spec, solver, pre.peer_options_for(method), **opts)
     controller.reset()
     return controller, opts
+
+
+def _sensor_fov(sensor: Any) -> float | None:
+    """The sensor's field of view [rad] for the controller (``None``: unknown or all round)."""
+    fov = getattr(sensor, "fov", None)
+    return None if fov is None or float(fov) >= 2.0 * math.pi else float(fov)
 
 
 def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str | None,
@@ -371,7 +380,7 @@ def _setup(scenario: Scenario | str | os.PathLike[str], method: str, plant: str 
                           settings["voxel"])
     ctrl, opts = _controller(pre, spec, method, solver, controller_options, kw["controller"],
                              getattr(sensor, "max_range", None),
-                             settings["inside_margin"] is not None)
+                             settings["inside_margin"] is not None, _sensor_fov(sensor))
     log = _ContactLog()
     world.space.on_collision(COLLISION_ROBOT, COLLISION_OBSTACLE, begin=log.begin)
     termination = Termination(

@@ -250,9 +250,9 @@ _MEMORY_NOTES = {
         "rate over the period while the filter assumes the commanded arc from the start, "
         "a_max T^2 / 2 = 0.6 mm, plus range noise); the margin absorbs both, and inside it "
         "the filter only lets the robot recede (mobo.control.safety)",
-    "inside_margin": "derived: mobo.control.defaults.inside_margin (the safety margin + 5 "
-        "mm); the loop's stage does it (before the guide and decimation), so the controller's "
-        "own projection is off in the loop. "
+    "inside_margin": "not the controller's derived projection (mobo.control.defaults."
+        "INSIDE_MARGIN: to the body's edge); the loop's stage does it (before the memory, the "
+        "guide and decimation), so the controller's own projection is off in the loop. "
         "1.5 cm, beyond the 1 cm safety margin: readings inside it move out to "
         "radius + 1.5 cm. The infrared noise at short range puts many readings inside the "
         "margin: with 2 mm (so that the filter's recovery handles them) the robot stalled "
@@ -475,8 +475,17 @@ DEFAULTS = register(Preset(
     name="defaults",
     description="Controller(spec, method, solver) told nothing: every controller setting "
                 "derived from the robot (mobo.control.defaults) in the suite's loop",
-    memory=_MEMORY, use_memory=True, inside_margin=None,
+    memory=_CYLINDER_MEMORY, use_memory=True, inside_margin=None,
     notes={**{k: v for k, v in _MEMORY_NOTES.items() if k.startswith(("memory", "use_"))},
+           "memory.body_slack": "2 mm: the suite loop's memory (not the controller) forgets "
+               "a remembered point deeper inside the disc (range noise: the robot occupies "
+               "that space). Without it the infrared ring's short returns inside the body "
+               "piled up in the memory (50-70 points), the controller projected them to the "
+               "body's edge, every heading was blocked and the robot stood 7 cm from a post "
+               "until the stuck test (20 training worlds x 4 methods, cylinder, grid: 66 % "
+               "success without, 88 % with, 0 contacts either way; docs/integration.md)",
+           "memory.duration": "1.5 s, the cylinder preset's (measured with it; see "
+               "memory.body_slack)",
            "stuck_time": _LOOP_NOTES["stuck_time"],
            "stuck_distance": _LOOP_NOTES["stuck_distance"],
            "inside_margin": "None: no loop stage; the controller projects readings inside the "
