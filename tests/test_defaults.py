@@ -83,7 +83,9 @@ def test_controller_alone_takes_the_derived_settings(robot):
     assert heading.horizon == defaults.heading_horizon(spec)
     assert heading.beta == defaults.HEADING_BETA
     assert c.method.tolerance == 0.01
-    assert c.inside_distance == spec.radius + defaults.INSIDE_MARGIN
+    assert c.inside_distance == spec.radius + defaults.inside_margin(c.safety_margin)
+    assert c.inside_distance == spec.radius + c.safety_margin
+    assert Controller(spec, "iwgp", safety_margin=0.07).inside_distance == spec.radius + 0.07
 
 
 def test_controller_alone_drives_to_a_free_goal_and_stops_at_a_wall(robot):
@@ -98,19 +100,21 @@ def test_controller_alone_drives_to_a_free_goal_and_stops_at_a_wall(robot):
     assert cmd.v == 0.0 and math.isfinite(cmd.omega)
 
 
-def test_a_reading_inside_the_body_moves_to_its_edge():
-    """The controller's projection: inside the body -> at radius; None leaves it in place."""
+def test_a_reading_inside_the_margin_moves_to_its_edge():
+    """The controller's projection: inside the margin -> at radius + margin; None: in place."""
     spec, _ = ROBOTS["irsim"]
-    obs = Observation(np.array([[0.05, 0.0], [0.0, 0.1], [1.0, 1.0]]), (3.0, 0.0), 0.0, 0.0)
+    edge = spec.radius + defaults.safety_margin(spec)
+    obs = Observation(np.array([[0.05, 0.0], [0.0, 0.1], [0.0, -0.21], [1.0, 1.0]]),
+                      (3.0, 0.0), 0.0, 0.0)
     s, _ = Controller(spec, "iwgp")._situation(obs)
     d = np.hypot(s.points[:, 0], s.points[:, 1])
-    assert np.allclose(np.sort(d)[:2], spec.radius) and np.isclose(d.max(), math.sqrt(2))
+    assert np.allclose(np.sort(d)[:3], edge) and np.isclose(d.max(), math.sqrt(2))
     raw, _ = Controller(spec, "iwgp", inside_margin=None)._situation(obs)
     assert np.isclose(np.hypot(raw.points[:, 0], raw.points[:, 1]).min(), 0.05)
 
 
 def test_inside_a_wall_it_turns_rather_than_freezes():
-    """Readings projected into the margin: the blocked recovery still turns (to the open side)."""
+    """Readings inside the margin (moved to its edge): the robot turns to the open side."""
     spec, _ = ROBOTS["irsim"]
     c = Controller(spec, "weighted")
     # a wall across the front and the right, 1 cm from the body (inside the 2 cm margin),

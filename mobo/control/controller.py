@@ -172,8 +172,8 @@ class Controller:
         inside_margin: readings nearer than ``robot.radius`` + this [m] move out to that
             distance (:func:`mobo.control.inside.project_inside`: noise inside the body would
             zero every candidate's clearance); ``"derived"`` (default) is
-            :data:`mobo.control.defaults.INSIDE_MARGIN` (0: to the body's edge, where the
-            safety filter lets the robot only recede), ``None`` turns it off (the closed
+            :func:`mobo.control.defaults.inside_margin` (the safety margin: to its edge,
+            where no arc can approach the reading), ``None`` turns it off (the closed
             loop, which projects in its own stage). With a ``footprint`` other than the disc
             the derived default is off: ``robot.radius`` is then the outline's circumscribed
             disc, and a reading between the outline and that disc is a real obstacle beside
@@ -335,7 +335,8 @@ class Controller:
         #: readings nearer than this [m] move out to it (None: no projection; the derived
         #: default is off for an outline other than the disc: see ``inside_margin``)
         self.inside_distance = (None if inside_margin == "derived" and not self.safety.is_disc
-                                else _inside_distance(robot.radius, inside_margin))
+                                else _inside_distance(robot.radius, inside_margin,
+                                                      self.safety_margin))
         self.sensing_range = (defaults.sensing_range(robot, sensor_range)
                               if sensing_range is None else
                               positive("sensing_range", sensing_range))
@@ -950,7 +951,8 @@ def _check_behaviours(behaviours: list[Behaviour] | None, robot: RobotSpec) -> l
     return out
 
 
-def _inside_distance(radius: float, inside_margin: float | str | None) -> float | None:
+def _inside_distance(radius: float, inside_margin: float | str | None,
+                     safety_margin: float) -> float | None:
     """``radius + inside_margin`` [m] (``"derived"``: the derived margin; ``None``: off)."""
     if inside_margin is None:
         return None
@@ -958,7 +960,7 @@ def _inside_distance(radius: float, inside_margin: float | str | None) -> float 
         if inside_margin != "derived":
             raise ConfigError("inside_margin", f"must be a number [m], 'derived' or None, got "
                               f"{inside_margin!r}")
-        return radius + defaults.INSIDE_MARGIN
+        return radius + defaults.inside_margin(safety_margin)
     return radius + positive("inside_margin", inside_margin, allow_zero=True)
 
 

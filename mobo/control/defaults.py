@@ -14,7 +14,8 @@ The rules, in SI units (metres, seconds, radians):
   than the sensor sees;
 * safety margin (:func:`safety_margin`): the plant's speed ramp over one period plus a range
   noise allowance, rounded up to whole centimetres;
-* inside-body projection (:data:`INSIDE_MARGIN`): readings inside the body move to its edge;
+* inside-body projection (:func:`inside_margin`): readings inside the safety margin move to
+  its edge;
 * heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
   :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
 * method options (:func:`method_options`): the hierarchical stage tolerance for that heading;
@@ -31,9 +32,9 @@ from mobo.control.behaviours.base import Behaviour
 from mobo.types import RobotSpec, positive
 
 __all__ = [
-    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "INSIDE_MARGIN", "LOOK_AHEAD_TIME",
+    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "LOOK_AHEAD_TIME",
     "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE", "behaviours",
-    "heading_horizon", "method_options", "safety_margin", "sensing_range",
+    "heading_horizon", "inside_margin", "method_options", "safety_margin", "sensing_range",
 ]
 
 #: The back end ``Controller`` and the ``mobo`` commands use unless told otherwise: the exact
@@ -59,14 +60,30 @@ NOISE_ALLOWANCE = 0.005
 #: Resolution of the derived safety margin [m]: margins are whole centimetres, rounded up.
 MARGIN_STEP = 0.01
 
-#: Inside-projection margin [m] of the controller: readings nearer than radius + this move out
-#: to that distance (:func:`mobo.control.inside.project_inside`). 0: a reading inside the body
-#: (noise, or an obstacle already touching) goes to the body's edge, inside the safety margin,
-#: where the safety filter admits only commands that recede from it; a real obstacle never
-#: looks farther than it is. (Projecting beyond the margin, as the suite presets' 1.5 cm does
-#: for the infrared ring's centimetre noise, lets the robot creep into a wall whose readings
-#: are a few millimetres away: the presets' remaining static contacts, issue 12.)
-INSIDE_MARGIN = 0.0
+def inside_margin(safety_margin: float) -> float:
+    """Inside-projection margin [m] of a controller whose safety margin is ``safety_margin``.
+
+    Readings nearer than radius + this move out to that distance
+    (:func:`mobo.control.inside.project_inside`): the safety margin itself, so a reading
+    inside the margin (noise, or an obstacle nearer than the margin) lands on its edge. There
+    every arc toward it has zero free length, so the robot cannot approach it, while the arcs
+    away from it stay open. Projecting to the body's edge instead (0, inside the margin, where
+    the safety filter admits only receding commands) held the robot beside walls whose noisy
+    infrared readings fell inside it (hierarchical and IWGP timed out); beyond the margin (the
+    suite presets' 1.5 cm) it lets the robot creep into a wall whose readings are a few
+    millimetres away (issue 12). On 20 training worlds x 4 methods (cylinder, grid, the
+    ``defaults`` preset) to the edge of the margin: 73/80 successes, 0 contacts; to the body's
+    edge: 70/80, 0 contacts; to 1.5 cm: contacts in 7 of 45 (docs/integration.md).
+
+    Args:
+        safety_margin: the controller's safety margin [m] (derived or given).
+
+    Returns:
+        The margin [m] over the radius.
+
+    """
+    return positive("safety_margin", safety_margin, allow_zero=True)
+
 
 #: Heading error [rad] the heading behaviour's horizon is the full-rate turning time of: the
 #: cylinder's 0.25 s at 1.5 rad/s and the snake's 0.5 s at 0.69 rad/s (the suite presets'
