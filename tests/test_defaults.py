@@ -100,15 +100,15 @@ def test_controller_alone_drives_to_a_free_goal_and_stops_at_a_wall(robot):
     assert cmd.v == 0.0 and math.isfinite(cmd.omega)
 
 
-def test_a_reading_inside_the_margin_moves_to_its_edge():
-    """The controller's projection: inside the margin -> at radius + margin; None: in place."""
+def test_a_reading_inside_the_body_moves_to_the_margins_edge():
+    """The controller's projection: inside the body -> radius + margin; the ring stays."""
     spec, _ = ROBOTS["irsim"]
     edge = spec.radius + defaults.safety_margin(spec)
     obs = Observation(np.array([[0.05, 0.0], [0.0, 0.1], [0.0, -0.21], [1.0, 1.0]]),
                       (3.0, 0.0), 0.0, 0.0)
     s, _ = Controller(spec, "iwgp")._situation(obs)
     d = np.hypot(s.points[:, 0], s.points[:, 1])
-    assert np.allclose(np.sort(d)[:3], edge) and np.isclose(d.max(), math.sqrt(2))
+    assert np.allclose(np.sort(d), [0.21, edge, edge, math.sqrt(2)])
     raw, _ = Controller(spec, "iwgp", inside_margin=None)._situation(obs)
     assert np.isclose(np.hypot(raw.points[:, 0], raw.points[:, 1]).min(), 0.05)
 

@@ -171,9 +171,9 @@ class Controller:
             see as free (:meth:`_freest_turn`).
         inside_margin: readings nearer than ``robot.radius`` + this [m] move out to that
             distance (:func:`mobo.control.inside.project_inside`: noise inside the body would
-            zero every candidate's clearance); ``"derived"`` (default) is
-            :func:`mobo.control.defaults.inside_margin` (the safety margin: to its edge,
-            where no arc can approach the reading), ``None`` turns it off (the closed
+            zero every candidate's clearance); ``"derived"`` (default):
+            :func:`mobo.control.defaults.inside_margin`, readings inside the body move to
+            the safety margin's edge, ``None`` turns it off (the closed
             loop, which projects in its own stage). With a ``footprint`` other than the disc
             the derived default is off: ``robot.radius`` is then the outline's circumscribed
             disc, and a reading between the outline and that disc is a real obstacle beside
@@ -337,6 +337,10 @@ class Controller:
         self.inside_distance = (None if inside_margin == "derived" and not self.safety.is_disc
                                 else _inside_distance(robot.radius, inside_margin,
                                                       self.safety_margin))
+        #: readings nearer than this [m] are moved out to ``inside_distance`` (the derived
+        #: rule: those inside the body, mobo.control.defaults.inside_margin)
+        self.inside_within = (robot.radius if inside_margin == "derived" else
+                              self.inside_distance)
         self.sensing_range = (defaults.sensing_range(robot, sensor_range)
                               if sensing_range is None else
                               positive("sensing_range", sensing_range))
@@ -402,7 +406,7 @@ class Controller:
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
         pts, dropped = as_points(obs.points)
         if self.inside_distance is not None:
-            pts = project_inside(pts, self.inside_distance)
+            pts = project_inside(pts, self.inside_distance, self.inside_within)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(

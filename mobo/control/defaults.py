@@ -14,8 +14,8 @@ The rules, in SI units (metres, seconds, radians):
   than the sensor sees;
 * safety margin (:func:`safety_margin`): the plant's speed ramp over one period plus a range
   noise allowance, rounded up to whole centimetres;
-* inside-body projection (:func:`inside_margin`): readings inside the safety margin move to
-  its edge;
+* inside-body projection (:func:`inside_margin`): readings inside the body move to the safety
+  margin's edge;
 * heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
   :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
 * method options (:func:`method_options`): the hierarchical stage tolerance for that heading;
@@ -63,17 +63,19 @@ MARGIN_STEP = 0.01
 def inside_margin(safety_margin: float) -> float:
     """Inside-projection margin [m] of a controller whose safety margin is ``safety_margin``.
 
-    Readings nearer than radius + this move out to that distance
-    (:func:`mobo.control.inside.project_inside`): the safety margin itself, so a reading
-    inside the margin (noise, or an obstacle nearer than the margin) lands on its edge. There
-    every arc toward it has zero free length, so the robot cannot approach it, while the arcs
-    away from it stay open. Projecting to the body's edge instead (0, inside the margin, where
-    the safety filter admits only receding commands) held the robot beside walls whose noisy
-    infrared readings fell inside it (hierarchical and IWGP timed out); beyond the margin (the
-    suite presets' 1.5 cm) it lets the robot creep into a wall whose readings are a few
-    millimetres away (issue 12). On 20 training worlds x 4 methods (cylinder, grid, the
-    ``defaults`` preset) to the edge of the margin: 73/80 successes, 0 contacts; to the body's
-    edge: 70/80, 0 contacts; to 1.5 cm: contacts in 7 of 45 (docs/integration.md).
+    Readings inside the body (nearer than the radius: range noise, or an obstacle the robot
+    already touches) move out to radius + this (:func:`mobo.control.inside.project_inside`),
+    the safety margin's edge: every arc toward them has zero free length there, so the robot
+    cannot approach them, and the arcs away stay open. Readings between the body and that
+    edge stay where they are (the safety filter lets the robot move along or away from them,
+    never closer). Measured on 20 training worlds x 4 methods (cylinder, grid, the
+    ``defaults`` preset, ``training_worlds(20, 0)``): 71/80 successes, 0 contacts; moving them
+    to the body's edge instead (inside the margin, where the filter lets the robot only
+    recede from them): 70/80, 0 contacts, IWGP timing out beside walls; moving every reading
+    inside the margin to its edge: 73/80, 0 contacts, but in the IR-SIM example (a 1 mm lidar,
+    no reading inside the body) hierarchical then stood at its first wall (timeout, 6.1 m from
+    the goal) where this rule arrives in 148 steps; beyond the margin (the suite presets'
+    1.5 cm) the robot creeps into a wall whose readings are a few millimetres away (issue 12).
 
     Args:
         safety_margin: the controller's safety margin [m] (derived or given).

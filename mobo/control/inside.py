@@ -15,17 +15,19 @@ import numpy as np
 __all__ = ["project_inside"]
 
 
-def project_inside(points: np.ndarray, distance: float) -> np.ndarray:
-    """Move points (M, 2) closer than ``distance`` [m] to the origin out to that distance.
+def project_inside(points: np.ndarray, distance: float,
+                   within: float | None = None) -> np.ndarray:
+    """Move points (M, 2) closer than ``within`` [m] to the origin out to ``distance`` [m].
 
-    Points along their own bearing; a point at the origin goes to (distance, 0). Points at or
-    beyond ``distance`` are returned unchanged (the same array when none is nearer).
+    Points along their own bearing; a point at the origin goes to (distance, 0). ``within``
+    defaults to ``distance`` and must not exceed it. Points at or beyond ``within`` are
+    returned unchanged (the same array when none is nearer).
     """
     p = np.asarray(points, float).reshape(-1, 2)
     if p.size == 0:
         return p
     d = np.hypot(p[:, 0], p[:, 1])
-    near = d < distance
+    near = d < (distance if within is None else min(within, distance))
     if not near.any():
         return p
     p = p.copy()
