@@ -251,7 +251,8 @@ _MEMORY_NOTES = {
         "a_max T^2 / 2 = 0.6 mm, plus range noise); the margin absorbs both, and inside it "
         "the filter only lets the robot recede (mobo.control.safety)",
     "inside_margin": "not the controller's derived projection (mobo.control.defaults."
-        "INSIDE_MARGIN: to the body's edge); the loop's stage does it (before the memory, the "
+        "inside_margin: readings inside the body to the margin's edge); the loop's stage does "
+        "it (before the memory, the "
         "guide and decimation), so the controller's own projection is off in the loop. "
         "1.5 cm, beyond the 1 cm safety margin: readings inside it move out to "
         "radius + 1.5 cm. The infrared noise at short range puts many readings inside the "
@@ -480,8 +481,8 @@ DEFAULTS = register(Preset(
            "memory.body_slack": "2 mm: the suite loop's memory (not the controller) forgets "
                "a remembered point deeper inside the disc (range noise: the robot occupies "
                "that space). Without it the infrared ring's short returns inside the body "
-               "piled up in the memory (50-70 points), the controller projected them to the "
-               "body's edge, every heading was blocked and the robot stood 7 cm from a post "
+               "piled up in the memory (50-70 points), the controller (then projecting to the "
+               "body's edge) saw every heading blocked and the robot stood 7 cm from a post "
                "until the stuck test (20 training worlds x 4 methods, cylinder, grid: 66 % "
                "success without, 88 % with, 0 contacts either way; docs/integration.md)",
            "memory.duration": "1.5 s, the cylinder preset's (measured with it; see "
