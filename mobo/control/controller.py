@@ -191,9 +191,9 @@ class Controller:
             see as free (:meth:`_freest_turn`).
         inside_margin: readings nearer than ``robot.radius`` + this [m] move out to that
             distance (:func:`mobo.control.inside.project_inside`: noise inside the body would
-            zero every candidate's clearance); ``"derived"`` (default) is
-            :data:`mobo.control.defaults.INSIDE_MARGIN` (0: to the body's edge, where the
-            safety filter lets the robot only recede), ``None`` turns it off (the closed
+            zero every candidate's clearance); ``"derived"`` (default):
+            :func:`mobo.control.defaults.inside_margin`, readings inside the body move to
+            the safety margin's edge, ``None`` turns it off (the closed
             loop, which projects in its own stage). With a ``footprint`` other than the disc
             the derived default is off: ``robot.radius`` is then the outline's circumscribed
             disc, and a reading between the outline and that disc is a real obstacle beside
@@ -363,7 +363,12 @@ class Controller:
         #: readings nearer than this [m] move out to it (None: no projection; the derived
         #: default is off for an outline other than the disc: see ``inside_margin``)
         self.inside_distance = (None if inside_margin == "derived" and not self.safety.is_disc
-                                else _inside_distance(robot.radius, inside_margin))
+                                else _inside_distance(robot.radius, inside_margin,
+                                                      self.safety_margin))
+        #: readings nearer than this [m] are moved out to ``inside_distance`` (the derived
+        #: rule: those inside the body, mobo.control.defaults.inside_margin)
+        self.inside_within = (robot.radius if inside_margin == "derived" else
+                              self.inside_distance)
         #: the filter's recovery zone beyond the bare radius [m] (mobo.control.standoff)
         self.standoff = zone_extent(self.safety_margin, standoff, None if self.inside_distance
                                     is None else self.inside_distance - robot.radius)
@@ -434,7 +439,7 @@ class Controller:
             raise ConfigError("obs", f"must be an Observation, got {type(obs).__name__}")
         pts, vel, dropped = as_moving_points(obs.points, obs.point_velocities)
         if self.inside_distance is not None:
-            pts = project_inside(pts, self.inside_distance)
+            pts = project_inside(pts, self.inside_distance, self.inside_within)
         goal = as_goal(obs.goal)
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
@@ -995,7 +1000,8 @@ def _check_behaviours(behaviours: list[Behaviour] | None, robot: RobotSpec) -> l
     return out
 
 
-def _inside_distance(radius: float, inside_margin: float | str | None) -> float | None:
+def _inside_distance(radius: float, inside_margin: float | str | None,
+                     safety_margin: float) -> float | None:
     """``radius + inside_margin`` [m] (``"derived"``: the derived margin; ``None``: off)."""
     if inside_margin is None:
         return None
@@ -1003,7 +1009,7 @@ def _inside_distance(radius: float, inside_margin: float | str | None) -> float 
         if inside_margin != "derived":
             raise ConfigError("inside_margin", f"must be a number [m], 'derived' or None, got "
                               f"{inside_margin!r}")
-        return radius + defaults.INSIDE_MARGIN
+        return radius + defaults.inside_margin(safety_margin)
     return radius + positive("inside_margin", inside_margin, allow_zero=True)
 
 
