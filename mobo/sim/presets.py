@@ -341,13 +341,20 @@ _SNAKE_NOTES = {
         "controller compensates by planning from the predicted pose (docs/results.md)",
     "guide.engage": "the snake follows shortest paths less well than the cylinder (its body "
         "brushes the obstacles the path hugs): the guide takes over once the robot stalls",
+    "controller.standoff": "0: the filter's recovery zone is the safety margin only, not the "
+        "projection's 1.5 cm ring (mobo.control.standoff). On 24 training worlds x 4 methods "
+        "(mobo compare --split train --plant snake --worlds-per-template 24 --solver grid) "
+        "the ring standoff gave the same success (16 %) and more episodes with a contact "
+        "(36 % against 30 %): it keeps the head disc off walls, but the snake then turns off "
+        "them more and its unplanned body sweeps into them (the body is not in the snake's "
+        "plan; docs/formulation.md 3.5-3.6)",
     "spec.v_min": "the reverse gait's calibrated top backward speed (GaitModel.v_min, "
         "k_v_rev f_min = -0.263 m/s, docs/plants.md): the snake backs out along its own "
         "trail when blocked or stuck (mobo.control.recovery)",
 }
 _SNAKE_PRESET: dict[str, Any] = {
     "behaviours": _SNAKE,
-    "controller": {**_CONTROLLER, "window_center": "command"},
+    "controller": {**_CONTROLLER, "window_center": "command", "standoff": 0.0},
     "method_options": {"hierarchical": {"tolerance": 0.01}, **_PEERS},
     "plant_params": {"frame": "head", "radius": 0.18, "dead_time": SNAKE_DEAD_TIME},
     "spec": {"v_min": SNAKE_GAIT.v_min},
