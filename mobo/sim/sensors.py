@@ -42,6 +42,11 @@ SENSORS: Registry = Registry("sensor")
 
 Pose = tuple[float, float, float]
 
+#: The suite's infrared noise model (the paper's sensor): sigma [m] inside the effective band
+#: [m], growing by this factor per metre outside it (InfraredSensor, and the tracker's default).
+IR_SIGMA = 0.0562
+IR_BAND = (0.25, 0.45)
+IR_GROWTH = 5.0
 #: Most rays (beams) one sensor may cast per scan: each scan costs time and memory in
 #: proportion (a 360-beam laser is the largest shipped).
 MAX_RAYS = 10_000
@@ -229,8 +234,8 @@ class InfraredSensor(_RaySensor):
     """
 
     def __init__(self, n_rays: int = 9, fov: float = math.radians(60.0), max_range: float = 0.8,
-                 effective: tuple[float, float] = (0.25, 0.45), sigma: float = 0.0562,
-                 growth: float = 5.0, dropout: float = 0.02,
+                 effective: tuple[float, float] = IR_BAND, sigma: float = IR_SIGMA,
+                 growth: float = IR_GROWTH, dropout: float = 0.02,
                  seed: int | np.random.Generator | None = None, no_return: str = "drop",
                  shape_filter: pymunk.ShapeFilter | None = None) -> None:
         super().__init__(n_rays, fov, max_range, dropout, seed, no_return, shape_filter)

@@ -52,6 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobo.exceptions import ConfigError
+from mobo.sim.sensors import IR_BAND, IR_GROWTH, IR_SIGMA
 from mobo.types import Pose
 
 __all__ = ["Track", "Tracker", "clusters"]
@@ -259,9 +260,9 @@ class Tracker:
 
     link: float = 0.2
     max_extent: float = 0.3
-    sigma: float = 0.0562
-    band: tuple[float, float] = (0.25, 0.45)
-    growth: float = 5.0
+    sigma: float = IR_SIGMA
+    band: tuple[float, float] = IR_BAND
+    growth: float = IR_GROWTH
     shape: float = 0.03
     accel: float = 0.015
     birth_speed: float = 0.4
