@@ -10,15 +10,18 @@ from mobo.control.geometry import arc_pose, point_arc_distance, wrap_angle
 
 
 def brute(v, w, pts, r, L, ds=2e-4):
-    """First contact by stepping along the arc and bisecting the crossing step."""
+    """First contact by stepping along the arc and bisecting the crossing step.
+
+    ``v < 0`` rolls the backward arc out (arc_pose with v < 0, time = path length / |v|).
+    """
     pts = np.asarray(pts, float).reshape(-1, 2)
     if len(pts) == 0:
         return L
     inside = (np.hypot(pts[:, 0], pts[:, 1]) <= r).any()
-    if v <= 0:
+    if v == 0 or inside:
         return 0.0 if inside else L
     s = np.arange(0, L + ds, ds)
-    x, y, _ = arc_pose(v, w, s / v)
+    x, y, _ = arc_pose(v, w, s / abs(v))
     d = np.hypot(x[:, None] - pts[None, :, 0], y[:, None] - pts[None, :, 1]).min(axis=1)
     idx = np.flatnonzero(d <= r)
     if idx.size == 0:
@@ -29,7 +32,7 @@ def brute(v, w, pts, r, L, ds=2e-4):
     lo, hi = s[i - 1], s[i]
     for _ in range(40):
         m = 0.5 * (lo + hi)
-        xx, yy, _ = arc_pose(v, w, m / v)
+        xx, yy, _ = arc_pose(v, w, m / abs(v))
         if np.hypot(xx - pts[:, 0], yy - pts[:, 1]).min() <= r:
             hi = m
         else:

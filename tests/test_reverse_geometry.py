@@ -4,31 +4,8 @@ import numpy as np
 import pytest
 
 from mobo.control import native
-from mobo.control.geometry import arc_distance, arc_pose, numpy_arc_distance
-
-
-def brute_backward(v, w, pts, r, L, ds=2e-4):
-    """Path length of the backward rollout (arc_pose with v < 0) before the disc first touches."""
-    pts = np.asarray(pts, float).reshape(-1, 2)
-    if len(pts) == 0:
-        return L
-    if (np.hypot(pts[:, 0], pts[:, 1]) <= r).any():
-        return 0.0
-    s = np.arange(0, L + ds, ds)
-    x, y, _ = arc_pose(v, w, s / -v)  # time = path length / |v|: v < 0 moves backwards
-    d = np.hypot(x[:, None] - pts[None, :, 0], y[:, None] - pts[None, :, 1]).min(axis=1)
-    idx = np.flatnonzero(d <= r)
-    if idx.size == 0:
-        return L
-    lo, hi = s[idx[0] - 1], s[idx[0]]
-    for _ in range(40):
-        m = 0.5 * (lo + hi)
-        xx, yy, _ = arc_pose(v, w, m / -v)
-        if np.hypot(xx - pts[:, 0], yy - pts[:, 1]).min() <= r:
-            hi = m
-        else:
-            lo = m
-    return min(hi, L)
+from mobo.control.geometry import arc_distance, numpy_arc_distance
+from tests.test_geometry import brute as brute_backward  # v < 0: the backward rollout
 
 
 def test_backward_arcs_match_a_backward_rollout_to_1mm():
