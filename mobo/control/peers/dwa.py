@@ -121,9 +121,7 @@ class DWA(Peer):
         ok = (v <= np.sqrt(2.0 * free * spec.a_brake) + 1e-12)
         # (turning on the spot sweeps nothing new: the rotational test applies to moving arcs)
         ok &= (v <= 0.0) | (np.abs(w) <= np.sqrt(2.0 * free * spec.alpha_max) + 1e-12)
-        ok &= seen.safe(v, w, spec, free)  # mobo's safety net (issue 12)
-        if spec.min_turn_radius is not None:
-            ok &= np.abs(w) * spec.min_turn_radius <= v + 1e-12
+        ok &= seen.safe(v, w, spec, free)  # mobo's safety net (issue 12; also the turn radius)
         t_brake = np.maximum(v / spec.a_brake, np.abs(w) / spec.alpha_max)
         x, y, th = arc_pose(v, w, spec.period + 0.5 * t_brake)
         bearing = np.arctan2(seen.goal[1] - y, seen.goal[0] - x)
