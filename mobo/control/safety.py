@@ -336,14 +336,15 @@ class SafetyFilter:
         pts, corridor = cands.situation.points, cands.situation.corridor
         if not self.is_disc:
             return self._admissible_outline(cands)
-        if self.intruders(pts).shape[0]:
-            return self.safe(v, omega, pts, corridor=corridor)
+        inside = self.intruders(pts)
+        if inside.shape[0]:
+            return self.safe(v, omega, pts, corridor=corridor, inside=inside)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
         if far.any():
             free = free.copy()
             free[far] = self.free(v[far], omega[far], pts)
-        return self.safe(v, omega, pts, free, corridor)
+        return self.safe(v, omega, pts, free, corridor, inside)
 
     def _admissible_outline(self, cands: Candidates) -> Mask:
         """:meth:`admissible` for a non-disc footprint.
