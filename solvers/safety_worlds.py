@@ -77,8 +77,22 @@ def jobs_for(args: argparse.Namespace) -> list[Any]:
             for j in split_jobs(worlds, parse_methods(args.methods), plant, "grid",
                                 args.time_limit):
                 extra = {} if guide == "none" else {"guide": GUIDE_MODES[guide]}
+                if args.memory:
+                    extra["memory"] = dict(args.memory)
                 out.append(dataclasses.replace(j, options={**j.options, **extra}))
     return out
+
+
+def memory_field(text: str) -> tuple[str, float]:
+    """``FIELD=VALUE`` of ``--memory`` as (field, finite number)."""
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not sep or not name.strip() or not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"need FIELD=NUMBER, got {text!r}")
+    return name.strip(), number
 
 
 def why(contact: dict[str, Any]) -> str:
@@ -150,6 +164,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--guides", default="none,map",
                    help="comma-separated guide modes of mobo compare (default: %(default)s)")
     p.add_argument("--time-limit", type=float, default=None, help="override the limit [s]")
+    p.add_argument("--memory", type=memory_field, action="append", default=[],
+                   metavar="FIELD=VALUE",
+                   help="override one ObstacleMemory parameter of the preset (a number; "
+                        "repeatable), e.g. clear_width=0.002: the study of a memory rule")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument("--json", metavar="OUT", default=None, help="write the records (atomic)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
