@@ -83,11 +83,12 @@ def jobs_for(args: argparse.Namespace) -> list[Any]:
     return out
 
 
-def memory_field(text: str) -> tuple[str, float]:
-    """``FIELD=VALUE`` of ``--memory`` as (field, finite number)."""
+def memory_field(text: str) -> tuple[str, float | int]:
+    """``FIELD=VALUE`` of ``--memory`` as (field, finite number; an integer for digits)."""
     name, sep, value = text.partition("=")
+    number: float | int
     try:
-        number = float(value)
+        number = int(value) if value.strip().isdigit() else float(value)
     except ValueError:
         number = math.nan
     if not sep or not name.strip() or not math.isfinite(number):

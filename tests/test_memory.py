@@ -60,6 +60,18 @@ def test_a_ray_through_a_stored_point_clears_it() -> None:
     assert len(mem) == 1
 
 
+def test_clear_votes_needs_rays_of_that_many_updates() -> None:
+    """With clear_votes=2 one grazing update keeps a stored point; a second update clears it."""
+    grazing = (np.array([0.0]), np.array([np.inf]))   # passes 5 mm from the point, sees nothing
+    for votes, kept_after_one in ((1, 0), (2, 1)):
+        mem = ObstacleMemory(clear_width=0.01, clear_votes=votes, keep_radius=10.0)
+        mem.update(0.0, (0.0, 0.0, 0.0), np.array([math.pi / 2]), np.array([0.3]))  # (0, 0.3)
+        mem.update(0.1, (-0.3, 0.295, 0.0), *grazing)
+        assert len(mem) == kept_after_one
+        mem.update(0.2, (-0.3, 0.295, 0.0), *grazing)
+        assert len(mem) == 0
+
+
 def test_one_point_per_cell_newest_wins() -> None:
     """Two returns in one cell keep only the newer one."""
     mem = ObstacleMemory(cell=0.05, clear_width=0.0)
@@ -87,7 +99,8 @@ def test_time_going_backwards_is_refused() -> None:
 
 @pytest.mark.parametrize(("field", "value"), [
     ("duration", 0.0), ("cell", -1.0), ("max_range", math.inf), ("keep_radius", "1"),
-    ("clear_width", -0.1), ("max_points", 0), ("max_points", 2.5),
+    ("clear_width", -0.1), ("max_points", 0), ("max_points", 2.5), ("clear_votes", 0),
+    ("clear_votes", 2.0), ("clear_votes", True),
 ])
 def test_bad_parameters_name_the_field(field: str, value: object) -> None:
     """Every bad parameter raises ConfigError naming memory.<field>."""

@@ -557,7 +557,7 @@ def _options(lp: _Loop) -> dict[str, Any]:
         "memory": (None if mem is None else
                    {k: getattr(mem, k) for k in ("duration", "cell", "max_points", "max_range",
                                                  "keep_radius", "clear_width", "clear_margin",
-                                                 "clear_sigmas", "body_slack")}),
+                                                 "clear_sigmas", "clear_votes", "body_slack")}),
         "tracking": None if lp.tracker is None else lp.tracker.params(),
         "behaviours": [str(b.key()) for b in getattr(lp.ctrl, "behaviours", [])],
         "preset": lp.preset.name, "preset_hash": lp.preset.digest(),

@@ -57,6 +57,11 @@ class ObstacleMemory:
             0, or no ``noise``, leaves ``clear_margin`` alone): with the infrared sensor's
             sigma of 10 cm at 8 cm range a fixed 10 cm margin lets one noisy long reading in
             six erase a real wall point beside the robot; with 2 sigmas one in 44.
+        clear_votes: a point is forgotten only once rays of this many different updates
+            have shown it free (>= 1; 1: the first such ray clears it). A ray grazing the
+            edge of a wall or a post within ``clear_width`` of a stored edge point shows it
+            "free" though the obstacle is there (docs/results.md, "The six reserved-set
+            contacts classified"); a noise point in free space keeps being crossed.
         body_slack: with a robot radius given to :meth:`forget_within` callers (the
             closed loop's :class:`~mobo.sim.stages.ObstacleMemoryStage`), stored points
             deeper than this [m] inside the robot's disc are forgotten: the robot occupies
@@ -80,10 +85,12 @@ class ObstacleMemory:
     clear_width: float = 0.02
     clear_margin: float = 0.10
     clear_sigmas: float = 0.0
+    clear_votes: int = 1
     body_slack: float | None = None
     noise: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _xy: np.ndarray = field(init=False, repr=False)
     _t: np.ndarray = field(init=False, repr=False)
+    _votes: np.ndarray = field(init=False, repr=False)
     _now: float = field(init=False, repr=False, default=-math.inf)
 
     def __post_init__(self) -> None:
@@ -102,6 +109,11 @@ class ObstacleMemory:
             raise ConfigError("memory.max_points", f"must be an integer >= 1, got "
                                                    f"{self.max_points!r}")
         self.max_points = int(self.max_points)
+        if isinstance(self.clear_votes, bool) or not isinstance(self.clear_votes, int | np.integer) \
+                or self.clear_votes < 1:
+            raise ConfigError("memory.clear_votes", f"must be an integer >= 1, got "
+                                                    f"{self.clear_votes!r}")
+        self.clear_votes = int(self.clear_votes)
         if self.body_slack is not None:
             b = self.body_slack
             if isinstance(b, bool) or not isinstance(b, int | float) or not math.isfinite(b) \
@@ -115,6 +127,7 @@ class ObstacleMemory:
         """Forget everything (start of an episode)."""
         self._xy = np.zeros((0, 2))
         self._t = np.zeros(0)
+        self._votes = np.zeros(0, dtype=np.int64)
         self._now = -math.inf
 
     def __len__(self) -> int:
@@ -151,15 +164,16 @@ class ObstacleMemory:
             raise ConfigError("ranges", f"need one range per angle, got {r.shape} for {a.shape}")
         self._now = t
         sx, sy, sth = (float(p) for p in sensor_pose)
-        xy, ts = self._xy, self._t
+        xy, ts, votes = self._xy, self._t, self._votes
         # age and distance
         if ts.size:
             keep = (ts >= t - self.duration - 1e-9) & (
                 np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) <= self.keep_radius)
-            xy, ts = xy[keep], ts[keep]
+            xy, ts, votes = xy[keep], ts[keep], votes[keep]
         if ts.size and self.clear_width > 0 and a.size:
-            keep = ~self._seen_free(xy, (sx, sy, sth), a, r)
-            xy, ts = xy[keep], ts[keep]
+            votes = votes + self._seen_free(xy, (sx, sy, sth), a, r)
+            keep = votes < self.clear_votes
+            xy, ts, votes = xy[keep], ts[keep], votes[keep]
         # new returns
         hit = np.isfinite(r) & (r <= self.max_range)
         if store is not None:
@@ -173,17 +187,18 @@ class ObstacleMemory:
             new = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
             xy = np.vstack((xy, new))
             ts = np.concatenate((ts, np.full(new.shape[0], t)))
+            votes = np.concatenate((votes, np.zeros(new.shape[0], dtype=np.int64)))
         # one point per cell, the newest (last) wins
         if ts.size:
             cells = np.floor(xy / self.cell).astype(np.int64)
             _, idx = np.unique(cells[::-1], axis=0, return_index=True)
             last = np.sort(ts.size - 1 - idx)
-            xy, ts = xy[last], ts[last]
+            xy, ts, votes = xy[last], ts[last], votes[last]
             if ts.size > self.max_points:
                 order = np.argsort(-ts, kind="stable")[: self.max_points]
                 order.sort()
-                xy, ts = xy[order], ts[order]
-        self._xy, self._t = xy, ts
+                xy, ts, votes = xy[order], ts[order], votes[order]
+        self._xy, self._t, self._votes = xy, ts, votes
 
     def forget_within(self, x: float, y: float, radius: float) -> None:
         """Forget the stored points within ``radius`` [m] of (x, y) [m] (world frame).
@@ -193,7 +208,7 @@ class ObstacleMemory:
         """
         if self._t.size:
             keep = np.hypot(self._xy[:, 0] - x, self._xy[:, 1] - y) >= radius
-            self._xy, self._t = self._xy[keep], self._t[keep]
+            self._xy, self._t, self._votes = self._xy[keep], self._t[keep], self._votes[keep]
 
     def clearance_margin(self, along: np.ndarray) -> np.ndarray:
         """How far [m] beyond a stored point at range ``along`` [m] a ray must return to clear it.
