@@ -17,6 +17,13 @@ Turning in place (v = 0, omega != 0) moves a polygon (it rotates) although the r
 point travels no path: :meth:`Polygon.arc_distance` gives the limit v -> 0+ (0 when the
 rotation would touch a point at any angle, else ``max_range``), and
 :meth:`Footprint.turn_angle` the exact rotation [rad] before contact.
+
+Backing up (v < 0) is the mirror image of going forward, as for the disc
+(:mod:`mobo.control.geometry`): the map ``(x, y, theta) -> (-x, y, -theta)`` turns the
+backward motion under (v, omega) into the forward motion under (-v, -omega), so the backward
+sweep of a polygon through the points (x, y) is the forward sweep of the mirrored polygon
+(vertices (-x, y), :attr:`Polygon.mirrored`) through the points (-x, y): exact too
+(docs/formulation.md, "Reversing").
 """
 
 from __future__ import annotations
@@ -61,7 +68,8 @@ class Footprint:
         """Path length [m] of the reference point along each (v, omega) arc before contact.
 
         Args:
-            v: speeds [m/s] (>= 0), broadcast with ``omega``.
+            v: speeds [m/s], broadcast with ``omega``; ``v < 0`` is the backward arc (the
+                path length travelled backwards).
             omega: turn rates [rad/s].
             points: obstacle points (M, 2) in the robot frame [m].
             max_range: cap on the distance [m].
@@ -140,6 +148,7 @@ class Polygon(Footprint):
     _v: FloatArray = field(init=False, repr=False, compare=False)
     _r: float = field(init=False, repr=False, compare=False)
     _e: FloatArray = field(init=False, repr=False, compare=False)
+    _mirror: Polygon | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -174,6 +183,19 @@ class Polygon(Footprint):
     def circumradius(self) -> float:  # type: ignore[override]
         """Largest vertex distance from the reference point [m]."""
         return self._r
+
+    @property
+    def mirrored(self) -> Polygon:
+        """The outline mirrored front to back (vertices (-x, y)), built once.
+
+        Its forward sweep through mirrored points is this outline's backward sweep (the
+        module docstring).
+        """
+        if self._mirror is None:
+            flip = tuple((-x, y) for x, y in self.vertices)
+            object.__setattr__(self, "_mirror", Polygon(flip))
+        assert self._mirror is not None
+        return self._mirror
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Points inside or on the outline (every edge's cross product >= 0)."""
@@ -257,6 +279,7 @@ class Polygon(Footprint):
 
         Evaluated by the native C kernel (:func:`mobo.control.native.polygon_distance`) when
         it is available, else in numpy (:meth:`arc_distance_numpy`); they agree to rounding.
+        Backward rows (v < 0) are the mirrored outline's forward sweep (:attr:`mirrored`).
         """
         pts = _points(points)
         v_a, w_a = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
@@ -264,16 +287,32 @@ class Polygon(Footprint):
         vv, ww = v_a.reshape(-1), w_a.reshape(-1)
         if pts.shape[0] == 0:
             return np.full(shape, float(max_range))
+        back = vv < 0
+        if back.any():
+            return self._both_ways(vv, ww, pts, max_range, back, numpy=False).reshape(shape)
         out = native.polygon_distance(vv, ww, pts, self._v, self.circumradius, max_range)
         if out is None:
             return self.arc_distance_numpy(v_a, w_a, pts, max_range)
         self._spins(out, vv, ww, pts, max_range)
         return out.reshape(shape)
 
+    def _both_ways(self, vv: FloatArray, ww: FloatArray, pts: FloatArray, max_range: float,
+                   back: NDArray[np.bool_], numpy: bool) -> FloatArray:
+        """Flat rows with some backward (``back``): forward ones here, backward mirrored."""
+        out = np.empty(vv.shape)
+        ahead, mirror, flipped = ~back, self.mirrored, pts * np.array([-1.0, 1.0])
+        if numpy:
+            out[ahead] = self.arc_distance_numpy(vv[ahead], ww[ahead], pts, max_range)
+            out[back] = mirror.arc_distance_numpy(-vv[back], -ww[back], flipped, max_range)
+        else:
+            out[ahead] = self.arc_distance(vv[ahead], ww[ahead], pts, max_range)
+            out[back] = mirror.arc_distance(-vv[back], -ww[back], flipped, max_range)
+        return out
+
     def _spins(self, out: FloatArray, vv: FloatArray, ww: FloatArray, pts: FloatArray,
                max_range: float) -> None:
-        """Rows turning in place (v <= 0, omega != 0): 0 if the rotation meets a point."""
-        spin = (vv <= 0) & (ww != 0)
+        """Rows turning in place (v = 0, omega != 0): 0 if the rotation meets a point."""
+        spin = (vv == 0) & (ww != 0)
         if not spin.any():
             return
         room = {d: self.turn_angle(d, pts) < TWO_PI for d in (1.0, -1.0) if
@@ -291,6 +330,9 @@ class Polygon(Footprint):
         out = np.full(vv.shape, float(max_range))
         if pts.shape[0] == 0:
             return out.reshape(shape)
+        back = vv < 0
+        if back.any():
+            return self._both_ways(vv, ww, pts, max_range, back, numpy=True).reshape(shape)
         if bool(self.contains(pts).any()):
             return np.zeros(shape)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -1,0 +1,84 @@
+"""Backward arcs of a polygon footprint: the exact sweep against a brute-force backward rollout."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mobo.control.footprint import Polygon
+from mobo.control.geometry import arc_pose
+
+JACKAL = Polygon.rectangle(0.42, 0.33)
+#: An outline with no front-back symmetry (a mirror mistake shows): offset rectangle, pentagon.
+ASYMMETRIC = (Polygon.rectangle(0.42, 0.33, offset=0.08),
+              Polygon(((0.3, 0.0), (0.1, 0.2), (-0.25, 0.15), (-0.2, -0.18), (0.05, -0.22))))
+
+
+def backward_rollout(fp, v, w, points, max_range, ds=2e-4):
+    """First path length at which a point is inside the footprint backing along (v < 0, w).
+
+    Steps the robot's pose itself (arc_pose with v < 0, time = path / |v|), not the mirror.
+    """
+    pts = np.asarray(points, float)
+    s = np.arange(int(max_range / ds) + 1) * ds
+    x, y, th = arc_pose(v, w, s / abs(v))
+    for xi, yi, ti, si in zip(x, y, th, s, strict=True):
+        c, sn = math.cos(ti), math.sin(ti)
+        dx, dy = pts[:, 0] - xi, pts[:, 1] - yi
+        if fp.contains(np.column_stack((c * dx + sn * dy, -sn * dx + c * dy))).any():
+            return si
+    return max_range
+
+
+_POINTS = st.lists(st.tuples(st.floats(-1.5, 1.0), st.floats(-1.0, 1.0)), min_size=1,
+                   max_size=5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(v=st.floats(-1.0, -0.05), w=st.floats(-2.0, 2.0), pts=_POINTS)
+def test_backward_sweep_matches_a_backward_rollout_within_a_millimetre(v, w, pts):
+    """The rectangle's exact backward sweep equals a 0.2 mm-step backward rollout to 1 mm."""
+    exact = float(JACKAL.arc_distance(v, w, pts, 1.2))
+    assert abs(exact - backward_rollout(JACKAL, v, w, pts, 1.2)) <= 1e-3
+
+
+@settings(max_examples=40, deadline=None)
+@given(v=st.floats(-1.0, -0.05), w=st.floats(-2.0, 2.0), pts=_POINTS,
+       which=st.integers(0, len(ASYMMETRIC) - 1))
+def test_backward_sweep_of_an_asymmetric_outline_matches_the_rollout(v, w, pts, which):
+    """An outline without front-back symmetry: native and numpy backward sweeps equal the rollout."""
+    fp = ASYMMETRIC[which]
+    brute = backward_rollout(fp, v, w, pts, 1.2)
+    assert abs(float(fp.arc_distance(v, w, pts, 1.2)) - brute) <= 1e-3
+    assert abs(float(fp.arc_distance_numpy(v, w, pts, 1.2)[()]) - brute) <= 1e-3
+
+
+def test_mixed_rows_keep_forward_values_and_order():
+    """A batch with forward, backward and spinning rows gives each row its own sweep."""
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1.2, 1.2, size=(12, 2))
+    pts = pts[~JACKAL.inflated(0.01).contains(pts)]
+    v = np.array([0.5, -0.4, 0.0, -0.2, 1.0, 0.0])
+    w = np.array([0.3, -1.0, 1.0, 0.0, -2.0, 0.0])
+    both = JACKAL.arc_distance(v, w, pts, 1.5)
+    one = np.array([float(JACKAL.arc_distance(a, b, pts, 1.5)) for a, b in zip(v, w, strict=True)])
+    assert np.array_equal(both, one)
+    fwd = v >= 0
+    assert np.array_equal(both[fwd], JACKAL.arc_distance(v[fwd], w[fwd], pts, 1.5))
+
+
+def test_backing_hits_the_rear_edge_first():
+    """Straight back, a point 0.5 m behind is met by the rear edge (0.21 m): 0.29 m of path."""
+    d = float(JACKAL.arc_distance(-0.4, 0.0, [[-0.5, 0.05]], 2.0))
+    assert abs(d - 0.29) < 1e-9
+    assert float(JACKAL.arc_distance(0.4, 0.0, [[-0.5, 0.05]], 2.0)) == 2.0
+
+
+def test_the_mirror_is_front_to_back():
+    """The mirrored outline is (-x, y) of the vertices and mirrors back to the original."""
+    fp = ASYMMETRIC[0]
+    assert sorted(fp.mirrored.vertices) == sorted((-x, y) for x, y in fp.vertices)
+    assert fp.mirrored.mirrored == fp
