@@ -19,8 +19,11 @@ along the backward arc (exact, :func:`mobo.control.geometry.arc_distance`), the 
 over the stopping path (:class:`mobo.control.trail.Corridor`: behind a forward-looking sensor
 only where the robot has been is known free). With ``spec.body`` (a body that trails the
 reference point, the snake's), a forward command's stopping path must also stay within the
-free advance of the body's envelope (:func:`mobo.control.body.body_admits`). Polygon outlines
-are checked forward only: a backward command of a non-disc outline is never admissible.
+free advance of the body's envelope (:func:`mobo.control.body.body_admits`). A polygon
+outline backs up under the same rule: its exact backward sweep
+(:meth:`~mobo.control.footprint.Footprint.arc_distance` with ``v < 0``, the mirrored outline)
+against every known point (the closed loop's obstacle memory holds what the laser saw before
+it fell into the blind sector behind) and the reference point on the trail corridor.
 
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
 method and back end selects among those), :meth:`SafetyFilter.project` puts a command in the
@@ -294,11 +297,12 @@ class SafetyFilter:
                   corridor: Corridor | None) -> Mask:
         """The unseen-space rule: forward commands pass; backward ones stay in ``corridor``.
 
-        A backward command needs a disc outline and a corridor (:meth:`Corridor.admits` over
-        its stopping path ``stop`` [m]); otherwise it is refused.
+        A backward command needs a corridor (:meth:`Corridor.admits` over its stopping path
+        ``stop`` [m]); otherwise it is refused. The outline's sweep against the known points
+        is :meth:`safe`'s (a polygon's backward sweep is exact, as its forward one).
         """
         back = v < 0
-        if corridor is None or not self.is_disc:
+        if corridor is None:
             return ~back
         return corridor.admits(v, omega, stop)
 
@@ -309,7 +313,7 @@ class SafetyFilter:
         While points lie inside the margin the recovery outline turns (:meth:`recovery_outline`).
         """
         ok = np.ones(v.shape, bool)
-        spin = (v <= 0.0) & (omega != 0.0)
+        spin = (v == 0.0) & (omega != 0.0)
         if spin.any():
             assert self.footprint is not None
             fp = self.recovery_outline(inside) if inside.shape[0] else self.footprint

@@ -416,7 +416,9 @@ def jackal_spec(params: dict[str, Any] | None = None,
         brake: braking deceleration the controller's admissibility test assumes [m/s^2]
             (default: the preset's ``spec.brake_max``; ``None``: the plant's ``accel_max``).
             The dynamic window's ``accel_max`` is the preset's ``spec.accel_max`` if it has
-            one (what the plant achieves), else the plant's.
+            one (what the plant achieves), else the plant's; ``v_min`` [m/s] is the preset's
+            ``spec.v_min`` (0: forward only; < 0: the controller backs out along its trail,
+            :mod:`mobo.control.recovery`).
         preset: the preset.
 
     """
@@ -425,7 +427,8 @@ def jackal_spec(params: dict[str, Any] | None = None,
     brake_max = pre.spec.get("brake_max") if brake is FROM_PRESET else brake
     return RobotSpec(radius=planning_radius(p), v_max=p["v_max"], omega_max=p["omega_max"],
                      accel_max=pre.spec.get("accel_max", p["accel_max"]),
-                     alpha_max=p["alpha_max"], period=p["period"], brake_max=brake_max)
+                     alpha_max=p["alpha_max"], period=p["period"], brake_max=brake_max,
+                     v_min=pre.spec.get("v_min", 0.0))
 
 
 def planning_footprint(params: dict[str, Any] | None = None,
