@@ -382,7 +382,11 @@ class SafetyFilter:
         Among the commands of a :attr:`shape` grid over the window (plus ``(v_lo, prefer)``
         with the turn limit applied), the safe ones (and ``extra``'s, if given) with the lowest
         speed ``|v|``, then the turn rate closest to ``prefer``; if none is safe, a followable
-        turn with the largest free arc beyond its stopping distance.
+        turn with the largest free arc beyond its stopping distance. A non-disc outline sweeps
+        new space turning in place, so for it the grid also holds the window's speed and turn
+        rate nearest (0, 0) (standing still is always safe, and a regular grid rarely holds
+        omega = 0), and the unsafe fallback takes the slowest turn, not the one nearest
+        ``prefer``.
 
         Args:
             points: known obstacle points (M, 2) in the robot frame [m].
@@ -396,8 +400,12 @@ class SafetyFilter:
         """
         spec = self.spec
         pw = turn_clip(spec, window, window.v_lo, prefer)
+        extra_v, extra_w = (window.v_lo,), (pw,)
+        if not self.is_disc:
+            v0 = float(min(max(0.0, window.v_lo), window.v_hi))
+            extra_v, extra_w = (window.v_lo, v0), (pw, turn_clip(spec, window, v0, 0.0))
         v, w = window.grid(max(int(self.shape[0]), 2), max(int(self.shape[1]), 2),
-                           (window.v_lo,), (pw,))
+                           extra_v, extra_w)
         follow = follows_turn(v, w, spec)
         free = self.free(v, w, points)
         stop = stopping_distance(v, spec)
@@ -412,7 +420,8 @@ class SafetyFilter:
             key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, speed, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
-        j = int(np.lexsort((np.abs(w - prefer), speed, -margin, ~follow))[0])
+        turn = np.abs(w - prefer) if self.is_disc else np.abs(w)
+        j = int(np.lexsort((turn, speed, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
 
 

@@ -474,6 +474,13 @@ class RecoveryController:
     ``behaviours``, ``method_name`` and ``solver_name`` are passed through, so episodes record
     them.
 
+    A main controller that backs out (``Controller.recovery``, a spec with ``v_min < 0``)
+    keeps its trail through the periods the bare one steers (:meth:`_follow`): its
+    :class:`~mobo.control.recovery.Recovery` observes every period and its ``previous`` is
+    the command really sent, so the trail holds only the path really driven forward (a
+    period missed would join two poses by a chord the robot never drove). The bare
+    controller itself is forward-only (:func:`barn_controller`).
+
     Args:
         controller: the main controller (its ``geometry_spec`` or ``robot`` gives the inflated
             radius).
@@ -511,8 +518,19 @@ class RecoveryController:
                 self._inflated ** 2
         if inside:
             self.recoveries += 1
-            return self.recovery.step(obs)
+            cmd = self.recovery.step(obs)
+            self._follow(obs, cmd)
+            return cmd
         return self.controller.step(obs)
+
+    def _follow(self, obs: Observation, cmd: Command) -> None:
+        """Keep the main controller's back-out trail through a period the bare one steered."""
+        rec = getattr(self.controller, "recovery", None)
+        if rec is None:
+            return
+        pose = None if obs.pose is None else tuple(float(a) for a in obs.pose)
+        rec.observe(float(obs.v), float(obs.omega), pose, self.controller.previous[0])
+        self.controller.previous = (cmd.v, cmd.omega)
 
 
 # ----------------------------------------------------------------------------- an episode
@@ -572,8 +590,10 @@ def barn_controller(method: str, solver: str, pre: Preset,
         if margin >= float(opts["safety_margin"]):
             raise ConfigError("recovery", f"the recovery margin {margin:g} m must be below the "
                                           f"safety margin {opts['safety_margin']:g} m")
-        bare = Controller(spec, method, solver, behaviours=behaviours(behaviour_options, pre),
-                          footprint=fp, **{**opts, "safety_margin": margin})
+        # forward-only: backing out is the main controller's (its trail, RecoveryController)
+        bare = Controller(dataclasses.replace(spec, v_min=0.0), method, solver,
+                          behaviours=behaviours(behaviour_options, pre), footprint=fp,
+                          **{**opts, "safety_margin": margin})
         return RecoveryController(ctrl, bare), opts
     return ctrl, opts
 
