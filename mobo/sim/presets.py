@@ -431,6 +431,10 @@ BARN_JACKAL = register(Preset(
     },
 ))
 
+#: The rectangle's obstacle memory (notes in ``barn-jackal-rect``).
+_BARN_MEMORY = {"duration": 30.0, "cell": 0.05, "max_points": 400, "max_range": 2.0,
+                "keep_radius": 1.5, "clear_width": 0.01, "clear_margin": 0.05}
+
 BARN_JACKAL_RECT = register(Preset(
     name="barn-jackal-rect",
     description="the BARN benchmark on the Jackal's 0.42 m x 0.33 m rectangle at its 2 m/s "
@@ -438,8 +442,9 @@ BARN_JACKAL_RECT = register(Preset(
     behaviours=BARN_JACKAL.behaviours,
     controller={"sensing_range": 3.0, "safety_margin": 0.03, "budget": None},
     plant_params=JACKAL_RECT,
-    spec={"brake_max": 2.0, "accel_max": 4.9},
+    spec={"brake_max": 2.0, "accel_max": 4.9, "v_min": -0.4},
     sensor={"fov": math.radians(270.0), "beams": 720, "max_range": 30.0, "sigma": 0.001},
+    memory=_BARN_MEMORY, use_memory=True,
     guide={"lookahead": 1.5, "sight": 0.02, "hit_range": 3.0},
     inside_margin=0.002, voxel=0.05, recovery=0.01, stop_on_contact=True,
     notes={
@@ -467,6 +472,24 @@ BARN_JACKAL_RECT = register(Preset(
             "commands v >= 0)",
         "spec.brake_max": "2 m/s^2: well under the traction cap, so an admissible arc stays "
             "admissible while braking",
+        "spec.v_min": "-0.4 m/s: the 2025 BARN challenge winner's back-up speed when its "
+            "safety bubble tripped (issue 16); the controller backs out along its own forward "
+            "trail when blocked or stuck (mobo.control.recovery, its default RecoverySettings), "
+            "the rectangle's exact backward sweep checked against every known point "
+            "(mobo.control.safety). Train split, reactive IWGP, seed 0 (docs/results_barn.md): "
+            "43 -> 46 of 50 (i % 5 == 1), 30 -> 37 of 50 (i % 5 == 3)",
+        "use_memory": "on: the laser's 270 deg leave a 90 deg blind sector behind, into which "
+            "the rectangle's rear corners swing when it turns and which it backs into; the "
+            "memory keeps what the laser saw before (unseen is not free)",
+        "memory.duration": "30 s: BARN is static; points leave by keep_radius, not by age",
+        "memory.cell": "5 cm: the scan's decimation cell (voxel)",
+        "memory.max_points": "400: bound on cost (at most 130 held on train worlds 58, 111, "
+            "201 within keep_radius)",
+        "memory.max_range": "2 m: only returns near enough to matter are stored",
+        "memory.keep_radius": "1.5 m: beyond the longest stopping path at 2 m/s (1.1 m) plus "
+            "the circumradius (0.27 m); farther points are in the laser's view when they matter",
+        "memory.clear_width": "1 cm: only a ray passing (almost) through a point erases it",
+        "memory.clear_margin": "5 cm: the laser's 1 mm noise needs no more",
         "spec.accel_max": "4.9 m/s^2, the pymunk traction cap (0.5 g) the plant's 20 m/s^2 "
             "ramp cannot exceed: with 20 the window let the controller cut 1 m/s in one period "
             "the body could not follow (test world 66, seed 1: commanded 0.16 m/s, moving "
