@@ -82,3 +82,60 @@ def test_the_mirror_is_front_to_back():
     fp = ASYMMETRIC[0]
     assert sorted(fp.mirrored.vertices) == sorted((-x, y) for x, y in fp.vertices)
     assert fp.mirrored.mirrored == fp
+
+
+# ----------------------------------------------------------------------------- the filter
+def _filter():
+    from mobo.control.safety import SafetyFilter
+    from mobo.types import RobotSpec
+
+    spec = RobotSpec(radius=0.3, v_max=2.0, omega_max=4.0, accel_max=4.9, alpha_max=25.0,
+                     period=0.05, brake_max=2.0, v_min=-0.4)
+    return SafetyFilter(spec, JACKAL)
+
+
+def _trail_behind(length=1.0):
+    from mobo.control.trail import Corridor
+
+    return Corridor(np.array([[[-length, 0.0], [0.0, 0.0]]]), 0.05)
+
+
+def test_filter_admits_backing_along_the_trail_only_with_a_corridor():
+    """A polygon backs straight along its trail; with no corridor nothing backward is safe."""
+    sf, pts = _filter(), np.array([[1.0, 0.0], [0.0, 0.6]])
+    v, w = np.array([-0.4, -0.2, 0.0]), np.zeros(3)
+    assert sf.safe(v, w, pts, corridor=_trail_behind()).all()
+    assert list(sf.safe(v, w, pts)) == [False, False, True]
+
+
+def test_filter_refuses_backing_into_a_known_point_behind():
+    """A remembered point 0.25 m behind the rear edge blocks a -0.4 m/s back-out (stop 0.06 m)."""
+    sf, corridor = _filter(), _trail_behind()
+    near, far = np.array([[-0.25, 0.1]]), np.array([[-0.40, 0.1]])
+    v, w = np.array([-0.4]), np.array([0.0])
+    assert not sf.safe(v, w, near, corridor=corridor)[0]
+    assert sf.safe(v, w, far, corridor=corridor)[0]
+
+
+def test_filter_refuses_backing_off_the_trail():
+    """A robot that came from its right (then turned in place) may not back straight: the
+    stopping path leaves the trail's 5 cm corridor, though nothing is near."""
+    from mobo.control.trail import Corridor
+
+    sf, none = _filter(), np.zeros((0, 2))
+    v, w = np.array([-0.4]), np.array([0.0])
+    side = Corridor(np.array([[[0.0, -1.0], [0.0, 0.0]]]), 0.05)
+    assert not sf.safe(v, w, none, corridor=side)[0]
+    assert sf.safe(v, w, none, corridor=_trail_behind())[0]
+
+
+def test_polygon_brake_finds_standing_still_off_the_grid():
+    """Hemmed in at 0.2 mm (both front corners, the front edge), with omega = 0 not on the
+    grid, the rectangle's brake still finds the one safe command: standing still."""
+    from mobo.control.window import Window
+
+    sf = _filter()
+    pts = np.array([[0.19, 0.1652], [0.19, -0.1652], [0.2102, 0.0]])
+    window = Window(-0.245, 0.245, -1.2, 1.3)  # the 31-point omega grid misses 0
+    v, w, safe = sf.brake(pts, window, prefer=1.3)
+    assert safe and (v, w) == (0.0, 0.0)
