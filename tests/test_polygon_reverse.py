@@ -49,7 +49,7 @@ def test_backward_sweep_matches_a_backward_rollout_within_a_millimetre(v, w, pts
 @given(v=st.floats(-1.0, -0.05), w=st.floats(-2.0, 2.0), pts=_POINTS,
        which=st.integers(0, len(ASYMMETRIC) - 1))
 def test_backward_sweep_of_an_asymmetric_outline_matches_the_rollout(v, w, pts, which):
-    """An outline without front-back symmetry: native and numpy backward sweeps equal the rollout."""
+    """Without front-back symmetry, the native and numpy backward sweeps equal the rollout."""
     fp = ASYMMETRIC[which]
     brute = backward_rollout(fp, v, w, pts, 1.2)
     assert abs(float(fp.arc_distance(v, w, pts, 1.2)) - brute) <= 1e-3

@@ -400,7 +400,8 @@ class SafetyFilter:
         """
         spec = self.spec
         pw = turn_clip(spec, window, window.v_lo, prefer)
-        extra_v, extra_w = (window.v_lo,), (pw,)
+        extra_v: tuple[float, ...] = (window.v_lo,)
+        extra_w: tuple[float, ...] = (pw,)
         if not self.is_disc:
             v0 = float(min(max(0.0, window.v_lo), window.v_hi))
             extra_v, extra_w = (window.v_lo, v0), (pw, turn_clip(spec, window, v0, 0.0))

@@ -528,7 +528,10 @@ class RecoveryController:
         rec = getattr(self.controller, "recovery", None)
         if rec is None:
             return
-        pose = None if obs.pose is None else tuple(float(a) for a in obs.pose)
+        pose = None
+        if obs.pose is not None:
+            x, y, th = (float(a) for a in np.asarray(obs.pose, float).reshape(3))
+            pose = (x, y, th)
         rec.observe(float(obs.v), float(obs.omega), pose, self.controller.previous[0])
         self.controller.previous = (cmd.v, cmd.omega)
 
