@@ -19,8 +19,11 @@ along the backward arc (exact, :func:`mobo.control.geometry.arc_distance`), the 
 over the stopping path (:class:`mobo.control.trail.Corridor`: behind a forward-looking sensor
 only where the robot has been is known free). With ``spec.body`` (a body that trails the
 reference point, the snake's), a forward command's stopping path must also stay within the
-free advance of the body's envelope (:func:`mobo.control.body.body_admits`). Polygon outlines
-are checked forward only: a backward command of a non-disc outline is never admissible.
+free advance of the body's envelope (:func:`mobo.control.body.body_admits`). A polygon
+outline backs up under the same rule: its exact backward sweep
+(:meth:`~mobo.control.footprint.Footprint.arc_distance` with ``v < 0``, the mirrored outline)
+against every known point (the closed loop's obstacle memory holds what the laser saw before
+it fell into the blind sector behind) and the reference point on the trail corridor.
 
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
 method and back end selects among those), :meth:`SafetyFilter.project` puts a command in the
@@ -294,11 +297,12 @@ class SafetyFilter:
                   corridor: Corridor | None) -> Mask:
         """The unseen-space rule: forward commands pass; backward ones stay in ``corridor``.
 
-        A backward command needs a disc outline and a corridor (:meth:`Corridor.admits` over
-        its stopping path ``stop`` [m]); otherwise it is refused.
+        A backward command needs a corridor (:meth:`Corridor.admits` over its stopping path
+        ``stop`` [m]); otherwise it is refused. The outline's sweep against the known points
+        is :meth:`safe`'s (a polygon's backward sweep is exact, as its forward one).
         """
         back = v < 0
-        if corridor is None or not self.is_disc:
+        if corridor is None:
             return ~back
         return corridor.admits(v, omega, stop)
 
@@ -309,7 +313,7 @@ class SafetyFilter:
         While points lie inside the margin the recovery outline turns (:meth:`recovery_outline`).
         """
         ok = np.ones(v.shape, bool)
-        spin = (v <= 0.0) & (omega != 0.0)
+        spin = (v == 0.0) & (omega != 0.0)
         if spin.any():
             assert self.footprint is not None
             fp = self.recovery_outline(inside) if inside.shape[0] else self.footprint
@@ -378,7 +382,11 @@ class SafetyFilter:
         Among the commands of a :attr:`shape` grid over the window (plus ``(v_lo, prefer)``
         with the turn limit applied), the safe ones (and ``extra``'s, if given) with the lowest
         speed ``|v|``, then the turn rate closest to ``prefer``; if none is safe, a followable
-        turn with the largest free arc beyond its stopping distance.
+        turn with the largest free arc beyond its stopping distance. A non-disc outline sweeps
+        new space turning in place, so for it the grid also holds the window's speed and turn
+        rate nearest (0, 0) (standing still is always safe, and a regular grid rarely holds
+        omega = 0), and the unsafe fallback takes the slowest turn, not the one nearest
+        ``prefer``.
 
         Args:
             points: known obstacle points (M, 2) in the robot frame [m].
@@ -392,8 +400,13 @@ class SafetyFilter:
         """
         spec = self.spec
         pw = turn_clip(spec, window, window.v_lo, prefer)
+        extra_v: tuple[float, ...] = (window.v_lo,)
+        extra_w: tuple[float, ...] = (pw,)
+        if not self.is_disc:
+            v0 = float(min(max(0.0, window.v_lo), window.v_hi))
+            extra_v, extra_w = (window.v_lo, v0), (pw, turn_clip(spec, window, v0, 0.0))
         v, w = window.grid(max(int(self.shape[0]), 2), max(int(self.shape[1]), 2),
-                           (window.v_lo,), (pw,))
+                           extra_v, extra_w)
         follow = follows_turn(v, w, spec)
         free = self.free(v, w, points)
         stop = stopping_distance(v, spec)
@@ -408,7 +421,8 @@ class SafetyFilter:
             key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, speed, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
-        j = int(np.lexsort((np.abs(w - prefer), speed, -margin, ~follow))[0])
+        turn = np.abs(w - prefer) if self.is_disc else np.abs(w)
+        j = int(np.lexsort((turn, speed, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
 
 
