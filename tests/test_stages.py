@@ -156,3 +156,20 @@ def test_simulate_uses_a_guide_object_and_records_its_waypoints():
     assert g.calls == ep.steps and ep.targets.shape == (ep.steps, 2)
     assert ep.targets[0] == pytest.approx([1.0, 2.0])
     assert ep.options["guide"] == {"guide": "_StubGuide"}
+
+
+def test_decimation_keeps_every_reading_near_the_body():
+    """Readings within keep_within stay as they are; farther ones keep one per cell."""
+    near = np.array([[0.31, 0.011], [0.32, 0.012], [0.315, 0.02]])    # one 5 cm cell
+    far = np.array([[1.01, 0.011], [1.02, 0.012]])                     # another
+    pts = np.vstack((near, far))
+    out = Decimation(0.05, keep_within=0.4)(perception(pts, sensed=5)).points
+    assert {tuple(p) for p in near} <= {tuple(p) for p in out}
+    assert out.shape[0] == 4
+    assert Decimation(0.05)(perception(pts, sensed=5)).points.shape[0] == 2
+
+
+def test_near_field_is_radius_plus_two_cells():
+    """The loop's decimation keeps readings within the radius plus two cells."""
+    from mobo.sim.stages import near_field
+    assert near_field(0.267, 0.05) == pytest.approx(0.367)

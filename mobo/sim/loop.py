@@ -63,6 +63,7 @@ from mobo.sim.stages import (
     Stage,
     TrackingStage,
     WaypointGuide,
+    near_field,
     project_inside,
     run_stages,
 )
@@ -269,7 +270,7 @@ def build_stages(preset: Preset, radius: float,
     if guide is not None:
         stages.append(GuideWaypoint(guide))
     if voxel > 0:
-        stages.append(Decimation(voxel))
+        stages.append(Decimation(voxel, near_field(radius, voxel)))
     return stages
 
 

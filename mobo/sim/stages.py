@@ -199,21 +199,44 @@ def decimate_index(points: np.ndarray, cell: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Decimation:
-    """Keep the nearest reading per ``cell`` x ``cell`` square [m] (:func:`decimate`)."""
+    """Keep the nearest reading per ``cell`` x ``cell`` square [m] (:func:`decimate`).
+
+    Readings nearer than ``keep_within`` [m] to the reference point are kept as they are
+    (:func:`near_field`): in a cell beside the body the kept reading (the one nearest the
+    reference point) can lie up to a cell's diagonal from the one nearest the outline, more
+    than the safety margins, and a rectangle crept into cylinders that way (docs/barn.md).
+    """
 
     cell: float
+    keep_within: float = 0.0
     needs_scan: ClassVar[bool] = False
     part: ClassVar[str] = "sensor"
 
     def __call__(self, p: Perception) -> Perception:
         """Decimate the readings of ``p`` (and their velocities, row for row)."""
-        if p.velocities is None:
-            return dataclasses.replace(p, points=decimate(p.points, self.cell))
         pts = np.asarray(p.points, float).reshape(-1, 2)
         if self.cell <= 0 or pts.shape[0] < 2:
             return p
-        keep = decimate_index(pts, self.cell)
-        return dataclasses.replace(p, points=pts[keep], velocities=p.velocities[keep])
+        if self.keep_within > 0:
+            near = np.einsum("ij,ij->i", pts, pts) < self.keep_within ** 2
+            far = np.flatnonzero(~near)
+            keep = np.sort(np.concatenate((np.flatnonzero(near),
+                                           far[decimate_index(pts[far], self.cell)]
+                                           if far.size > 1 else far)))
+        else:
+            keep = decimate_index(pts, self.cell)
+        vel = None if p.velocities is None else p.velocities[keep]
+        return dataclasses.replace(p, points=pts[keep], velocities=vel)
+
+
+def near_field(radius: float, cell: float) -> float:
+    """How near [m] to the reference point readings escape decimation: ``radius + 2 cell``.
+
+    ``radius`` is the controller's robot radius (a polygon's circumscribed one) [m]. Within it
+    a reading can touch the outline within two periods of creeping; beyond it a cell's error
+    (its diagonal) is smaller than the distance still to go.
+    """
+    return float(radius) + 2.0 * float(cell)
 
 
 @dataclass(frozen=True)
