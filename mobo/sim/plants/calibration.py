@@ -359,6 +359,55 @@ def measure_manoeuvre(plant: Any, schedule: Callable[[float], tuple[float, float
     return ((th1 - th0) / (n * dt), disc, math.hypot(x1 - x0, y1 - y0))
 
 
+#: The operating points (v [m/s], omega [rad/s]) :func:`stopping` stops from (docs/plants.md).
+STOP_POINTS = ((0.27, 0.0), (0.15, 0.0), (0.08, 0.0), (0.15, 0.4), (0.05, 0.4), (0.22, 0.6),
+               (0.08, 0.69))
+
+
+def stop_response(plant: Any, v: float, omega: float, before: float = 6.0, after: float = 4.0,
+                  period: float = 0.05, dt: float = 1 / 200) -> tuple[float, float, float]:
+    """Command (v, omega) for ``before`` s, then (0, 0) for ``after`` s: how the snake stops.
+
+    The commands go through ``plant.apply`` (the gait inversion and its slew limits).
+
+    Returns:
+        The head tip's displacement [m] from where the stop was commanded, the chassis
+        heading's change [rad] (``pose()``), and the time [s] until the head tip last moved
+        faster than 1 cm/s (within one ``period``).
+
+    """
+    n_sub = max(1, round(period / dt))
+    plant.apply(v, omega)
+    for _ in range(round(before / dt)):
+        plant.substep(dt)
+        plant.space.step(dt)
+    x0, y0, _ = plant.head_pose()
+    th0 = plant.pose()[2]
+    last, moving = (x0, y0), 0.0
+    for k in range(round(after / period)):
+        plant.apply(0.0, 0.0)
+        for _ in range(n_sub):
+            plant.substep(dt)
+            plant.space.step(dt)
+        x, y, _ = plant.head_pose()
+        if math.hypot(x - last[0], y - last[1]) > 0.01 * period:
+            moving = (k + 1) * period
+        last = (x, y)
+    return (math.hypot(last[0] - x0, last[1] - y0), plant.pose()[2] - th0, moving)
+
+
+def stopping(make_plant: Callable[[], Any] | None = None,
+             points: Sequence[tuple[float, float]] = STOP_POINTS
+             ) -> list[tuple[float, float, float, float, float]]:
+    """:func:`stop_response` from each operating point: rows (v, omega, disp, dtheta, time).
+
+    ``make_plant`` builds a fresh plant per point (default: the closed loop's snake,
+    ``frame="head"``).
+    """
+    make = make_plant or (lambda: SnakePlant(pymunk.Space(), frame="head", radius=0.18))
+    return [(v, w, *stop_response(make(), v, w)) for v, w in points]
+
+
 def _alternate(half: float) -> Callable[[float], tuple[float, float]]:
     """Forward (f_max, +gamma_max) and reverse (f_min, -gamma_max) every ``half`` seconds."""
     def schedule(t: float) -> tuple[float, float]:
@@ -415,6 +464,10 @@ def main() -> None:
               f"{lag.rms_first_order[k]:9.4f}   {lag.dead_time[k]:13.2f}  "
               f"{lag.rms_dead_time[k]:9.4f}")
     print(f"all steps: tau = {lag.tau_all:.2f} s, dead time = {lag.dead_time_all:.2f} s")
+    print("stopping (command (0, 0) after 6 s at (v, omega), frame='head'):")
+    print("  v [m/s]  omega [rad/s]  head tip moves [cm]  heading [deg]  moving for [s]")
+    for v, w, disp, dth, t in stopping():
+        print(f"  {v:7.2f}  {w:13.2f}  {100 * disp:19.1f}  {math.degrees(dth):13.1f}  {t:14.2f}")
     print("tight manoeuvres: turn rate [rad/s], body disc [m], CoM drift [m]")
     for name, w, disc, drift in tight_manoeuvres():
         print(f"  {name:42s} {w:7.3f} {disc:6.2f} {drift:6.2f}")

@@ -177,6 +177,11 @@ class SnakePlant:
         dead_time: the turn-rate lag the published :class:`~mobo.control.controller.RobotSpec`
             declares [s] (the controller plans from the pose predicted that far ahead;
             0 switches the compensation off). See :data:`DEAD_TIME`.
+        hold_on_stop: a stop command (one the gait inverts to ``f = 0``) keeps the gait's
+            offset ``gamma`` where it is: the wave runs down and the body keeps its shape, so
+            a snake stopped in a turn brakes along that turn. ``False`` (before issue 15) lets
+            gamma slew to 0 as well, which straightens the bent body in place and flicked the
+            head tip 20-23 cm sideways after a stop from a turn (docs/plants.md, "Stopping").
 
     """
 
@@ -210,6 +215,7 @@ class SnakePlant:
         velocity: str = "measured",
         tight_turn: str = "turn",
         dead_time: float = DEAD_TIME,
+        hold_on_stop: bool = True,
     ) -> None:
         _check_choices(n_links=n_links, friction=friction, frame=frame, velocity=velocity,
                        tight_turn=tight_turn)
@@ -235,6 +241,7 @@ class SnakePlant:
         self.smooth_heading = bool(smooth_heading)
         self.velocity_source = velocity
         self.tight_turn = tight_turn
+        self.hold_on_stop = bool(hold_on_stop)
         self._window_count = 0
         self.links, self.shapes = self._build_links(pose)
         self.motors = self._build_joints(float(torque_max))
@@ -322,6 +329,8 @@ class SnakePlant:
         """Set the commanded (v [m/s], omega [rad/s]); the gait layer turns it into (f, gamma)."""
         self._cmd = (float(v), float(omega))
         self._f_cmd, self._g_cmd = self.gait.invert(v, omega, self.tight_turn)
+        if self.hold_on_stop and self._f_cmd == 0.0:  # the wave stops, the shape holds
+            self._g_cmd = self.gamma
 
     def set_gait(self, f: float, gamma: float, ramp: bool = False) -> None:
         """Command the gait directly (open loop): frequency [Hz], offset [rad].
