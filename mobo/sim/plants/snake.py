@@ -236,11 +236,9 @@ class SnakePlant:
         self.k_p = float(k_p)
         self.f_rate, self.gamma_rate = float(f_rate), float(gamma_rate)
         self.frame = frame
-        self.neck = bool(neck)
-        self.fade_cycles = float(fade_cycles)
+        self.neck, self.fade_cycles = bool(neck), float(fade_cycles)
         self.smooth_heading = bool(smooth_heading)
-        self.velocity_source = velocity
-        self.tight_turn = tight_turn
+        self.velocity_source, self.tight_turn = velocity, tight_turn
         self.hold_on_stop = bool(hold_on_stop)
         self._window_count = 0
         self.links, self.shapes = self._build_links(pose)
