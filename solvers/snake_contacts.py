@@ -8,7 +8,7 @@ rad/s; forward straight). Plant parameters and the preset's spec fields can be o
 (``--plant-param k=v``, ``--spec k=v``).
 
     PYTHONPATH=. python solvers/snake_contacts.py --worlds 24 --methods iwgp \
-        [--plant-param hold_on_stop=False] [--spec v_min=-0.15]
+        [--plant-param hold_on_stop=True] [--spec v_min=-0.15]
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The snake's stopping (issues 12 and 15): the gait holds its shape when it stops."""
+"""The snake's stopping (issues 12 and 15): with ``hold_on_stop`` the gait holds its shape."""
 
 from __future__ import annotations
 

@@ -348,12 +348,6 @@ _SNAKE_NOTES = {
         "(36 % against 30 %): it keeps the head disc off walls, but the snake then turns off "
         "them more and its unplanned body sweeps into them (the body is not in the snake's "
         "plan; docs/formulation.md 3.5-3.6)",
-    "plant_params.hold_on_stop": "the plant's default, stated so that the preset's digest "
-        "marks the change (issue 15): a stop command holds the gait's offset (the body keeps its "
-        "shape) instead of straightening the bent body, which flicked the head tip 20-23 cm "
-        "after a stop from a turn (docs/plants.md, 'Stopping'). 24 training worlds, IWGP "
-        "(python solvers/snake_contacts.py --worlds 24): static-world contact episodes 4 -> 1, "
-        "success 12 -> 11",
     "spec.v_min": "the reverse gait's calibrated top backward speed (GaitModel.v_min, "
         "k_v_rev f_min = -0.263 m/s, docs/plants.md): the snake backs out along its own "
         "trail when blocked or stuck (mobo.control.recovery)",
@@ -362,8 +356,7 @@ _SNAKE_PRESET: dict[str, Any] = {
     "behaviours": _SNAKE,
     "controller": {**_CONTROLLER, "window_center": "command", "standoff": 0.0},
     "method_options": {"hierarchical": {"tolerance": 0.01}, **_PEERS},
-    "plant_params": {"frame": "head", "radius": 0.18, "dead_time": SNAKE_DEAD_TIME,
-                     "hold_on_stop": True},
+    "plant_params": {"frame": "head", "radius": 0.18, "dead_time": SNAKE_DEAD_TIME},
     "spec": {"v_min": SNAKE_GAIT.v_min},
     "guide": {"engage": "stalled"},
     "memory": _MEMORY,

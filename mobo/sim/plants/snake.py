@@ -179,9 +179,11 @@ class SnakePlant:
             0 switches the compensation off). See :data:`DEAD_TIME`.
         hold_on_stop: a stop command (one the gait inverts to ``f = 0``) keeps the gait's
             offset ``gamma`` where it is: the wave runs down and the body keeps its shape, so
-            a snake stopped in a turn brakes along that turn. ``False`` (before issue 15) lets
-            gamma slew to 0 as well, which straightens the bent body in place and flicked the
-            head tip 20-23 cm sideways after a stop from a turn (docs/plants.md, "Stopping").
+            a snake stopped in a turn brakes along that turn. ``False`` (default) lets gamma
+            slew to 0 as well, which straightens the bent body in place and flicks the head
+            tip 20-23 cm sideways after a stop from a turn. Opt-in: on 24 training worlds x 4
+            methods it did not lower the contacts, and a body held at the tightest offset
+            lets the neck oscillate (docs/plants.md, "Stopping").
 
     """
 
@@ -215,7 +217,7 @@ class SnakePlant:
         velocity: str = "measured",
         tight_turn: str = "turn",
         dead_time: float = DEAD_TIME,
-        hold_on_stop: bool = True,
+        hold_on_stop: bool = False,
     ) -> None:
         _check_choices(n_links=n_links, friction=friction, frame=frame, velocity=velocity,
                        tight_turn=tight_turn)
