@@ -2,32 +2,18 @@
 
 from __future__ import annotations
 
-import math
-
 import pymunk
 import pytest
 
+from mobo.sim.plants.calibration import stop_response, stopping
 from mobo.sim.plants.snake import SnakePlant
-
-DT = 1 / 200
-
-
-def _run(plant: SnakePlant, seconds: float) -> None:
-    for _ in range(round(seconds / DT)):
-        plant.substep(DT)
-        plant.space.step(DT)
 
 
 def _stop_from(v: float, omega: float, hold: bool) -> tuple[float, float]:
     """Head tip displacement [m] and final |gamma| [rad] 4 s after a stop command."""
     p = SnakePlant(pymunk.Space(), frame="head", radius=0.18, hold_on_stop=hold)
-    p.apply(v, omega)
-    _run(p, 6.0)
-    x0, y0, _ = p.head_pose()
-    p.apply(0.0, 0.0)
-    _run(p, 4.0)
-    x1, y1, _ = p.head_pose()
-    return math.hypot(x1 - x0, y1 - y0), abs(p.gamma)
+    moved, _, _ = stop_response(p, v, omega)
+    return moved, abs(p.gamma)
 
 
 def test_a_stopped_gait_holds_its_offset():
@@ -50,3 +36,12 @@ def test_holding_the_shape_halves_the_coast_after_a_stop_in_a_turn(v, omega):
 def test_a_straight_stop_is_unchanged_by_the_hold():
     """Stopping from a straight gait does not depend on the hold (the offset is 0 anyway)."""
     assert _stop_from(0.15, 0.0, hold=True) == _stop_from(0.15, 0.0, hold=False)
+
+
+def test_stopping_reports_every_operating_point_of_the_default_plant():
+    """calibration.stopping gives one row per point; straight stops end within 1.3 s."""
+    rows = stopping(points=((0.27, 0.0), (0.08, 0.0)))
+    assert [r[:2] for r in rows] == [(0.27, 0.0), (0.08, 0.0)]
+    fast, slow = rows
+    assert 0.15 < fast[2] < 0.20 and fast[4] <= 1.3
+    assert slow[2] < fast[2] and slow[4] < fast[4]
