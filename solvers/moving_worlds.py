@@ -98,14 +98,15 @@ def set_horizon(horizon: float | None) -> None:
         mobo.control.moving.EVASION_HORIZON = horizon
 
 
-def run(job: tuple[str, str, str, int, int | None, bool]) -> dict[str, Any]:
+def run(job: tuple[str, str, str, int, int | None, bool | dict[str, Any]]) -> dict[str, Any]:
     """One episode: its outcome, contact flag and the contacts' bearing/standing classes."""
     from mobo.sim.loop import simulate
 
     name, method, plant, seed, ring, tracking = job
     t0 = time.perf_counter()
     ep = simulate(scenario_of(name, ring), method=method, plant=plant, seed=seed,
-                  solver="grid", record=False, tracking=None if tracking else False)
+                  solver="grid", record=False,
+                  tracking=tracking if isinstance(tracking, dict) else None if tracking else False)
     classes = []
     for c in ep.contacts:
         k = min(c.step, len(ep.command) - 1)
@@ -118,6 +119,8 @@ def run(job: tuple[str, str, str, int, int | None, bool]) -> dict[str, Any]:
     return {"scenario": name, "method": method, "plant": plant, "seed": seed,
             "outcome": ep.outcome, "contact": bool(ep.contacts), "classes": classes,
             "median_ms": 1e3 * float(np.median(dt)) if dt.size else math.nan,
+            "cruise": float(np.median(np.asarray(ep.command, float)[:, 0]))
+            if len(ep.command) else math.nan,
             "wall": time.perf_counter() - t0}
 
 
@@ -131,6 +134,8 @@ def main() -> None:
     ap.add_argument("--plants", default="cylinder")
     ap.add_argument("--ring", type=int, default=None, help="a 360 deg ring of N rays")
     ap.add_argument("--tracking", default="on", choices=("on", "off"))
+    ap.add_argument("--tracker", default="",
+                    help="tracker parameters to measure, e.g. confirm=5,significance=9.21")
     ap.add_argument("--horizon", type=float, default=None,
                     help="evasion look-ahead [s] to measure (training only; 0: no evasion)")
     ap.add_argument("--jobs", type=int, default=1)
@@ -143,7 +148,10 @@ def main() -> None:
     else:
         names = list(SUITE) if a.worlds == "suite" else ["train_moving"]
         seeds = [int(s) for s in a.seeds.split(",")]
-    jobs = [(n, m, p, s, a.ring, a.tracking == "on") for p in a.plants.split(",")
+    params = {k: float(v) if "." in v else int(v)
+              for k, v in (kv.split("=") for kv in a.tracker.split(",") if kv)}
+    on: bool | dict[str, Any] = (params or True) if a.tracking == "on" else False
+    jobs = [(n, m, p, s, a.ring, on) for p in a.plants.split(",")
             for n in names for m in a.methods.split(",") for s in seeds]
     with Pool(a.jobs, set_horizon, (a.horizon,)) as pool:
         recs = list(pool.imap_unordered(run, jobs))
@@ -151,13 +159,14 @@ def main() -> None:
         rs = [r for r in recs if r["plant"] == plant]
         n = len(rs)
         classes = [c for r in rs for c in r["classes"]]
-        print(f"{plant} worlds={a.worlds} ring={a.ring} tracking={a.tracking} "
+        print(f"{plant} worlds={a.worlds} ring={a.ring} tracking={a.tracking} {a.tracker} "
               f"horizon={a.horizon}: "
               f"contact {sum(r['contact'] for r in rs)}/{n}, "
               f"success {sum(r['outcome'] == 'success' for r in rs)}/{n}, "
               f"stuck {sum(r['outcome'] == 'stuck' for r in rs)}/{n}, "
               f"timeout {sum(r['outcome'] == 'timeout' for r in rs)}/{n}, "
-              f"median decision {np.nanmedian([r['median_ms'] for r in rs]):.3f} ms")
+              f"median decision {np.nanmedian([r['median_ms'] for r in rs]):.3f} ms, "
+              f"median commanded v {np.nanmedian([r['cruise'] for r in rs]):.3f} m/s")
         for c in sorted(set(classes)):
             print(f"  contacts {c}: {classes.count(c)}")
         for r in sorted(rs, key=lambda r: (r["scenario"], r["method"], r["seed"])):
