@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -82,7 +83,7 @@ def test_controller_alone_takes_the_derived_settings(robot):
     heading = next(b for b in c.behaviours if b.name == "heading")
     assert heading.horizon == defaults.heading_horizon(spec)
     assert heading.beta == defaults.HEADING_BETA
-    assert c.method.tolerance == 0.01
+    assert c.method.tolerance == defaults.hierarchical_tolerance()
     assert c.inside_distance == spec.radius + defaults.inside_margin(c.safety_margin)
     assert c.inside_distance == spec.radius + c.safety_margin
     assert Controller(spec, "iwgp", safety_margin=0.07).inside_distance == spec.radius + 0.07
@@ -179,13 +180,40 @@ def test_presets_that_say_derived_hold_the_rules_values():
         ("barn-jackal-rect", "controller.safety_margin",
          get_preset("barn-jackal-rect").controller["safety_margin"],
          defaults.safety_margin(rect)),
-        ("cylinder", "method_options.hierarchical.tolerance",
-         get_preset("cylinder").method_options["hierarchical"]["tolerance"],
-         defaults.method_options("hierarchical")["tolerance"]),
     ]
     for name, key, value, rule in checks:
         assert value == rule, (name, key)
         assert get_preset(name).notes[key].startswith("derived:"), (name, key)
+    # the suite presets' hand-set hierarchical tolerance is not the rule, and says so
+    key = "method_options.hierarchical.tolerance"
+    for name in ("cylinder", "snake"):
+        pre = get_preset(name)
+        assert pre.method_options["hierarchical"]["tolerance"] != defaults.method_options(
+            "hierarchical")["tolerance"]
+        assert not pre.notes[key].startswith("derived:"), name
+        assert "hierarchical_tolerance" in pre.notes[key], name
+
+
+def test_hierarchical_tolerance_is_the_heading_score_lost_at_the_slack():
+    """The derived tolerance is the Pi function's loss at a 6 deg heading error (0.0044)."""
+    from mobo.control.behaviours import Heading
+    from mobo.control.situation import Candidates
+
+    tol = defaults.method_options("hierarchical")["tolerance"]
+    assert tol == pytest.approx(0.004425, abs=1e-6)
+    assert tol == defaults.hierarchical_tolerance(defaults.HEADING_BETA,
+                                                  defaults.HIERARCHICAL_HEADING_SLACK)
+    h = Heading(horizon=1.0, beta=defaults.HEADING_BETA)
+    # a turn rate that ends the 1 s horizon 6 deg off a target straight ahead
+    cands = Candidates([0.1], [defaults.HIERARCHICAL_HEADING_SLACK],
+                       SimpleNamespace(theta_target=0.0))
+    assert 1.0 - float(h.evaluate(cands)[0]) == pytest.approx(tol, rel=1e-9)
+    assert defaults.hierarchical_tolerance(math.radians(45.0)) > tol  # a steeper Pi loses more
+    for bad in ({"slack": 0.0}, {"beta": -1.0}, {"slack": math.nan}):
+        with pytest.raises(ConfigError):
+            defaults.hierarchical_tolerance(**bad)
+    spec, _ = ROBOTS["cylinder"]
+    assert Controller(spec, "hierarchical").method.tolerance == tol
 
 
 def test_defaults_preset_gives_the_bare_controller():

@@ -18,7 +18,8 @@ The rules, in SI units (metres, seconds, radians):
   margin's edge;
 * heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
   :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
-* method options (:func:`method_options`): the hierarchical stage tolerance for that heading;
+* method options (:func:`method_options`): the hierarchical stage tolerance for that heading,
+  the score lost at a 6 deg heading error (:func:`hierarchical_tolerance`);
 * back end (:data:`DEFAULT_SOLVER`): ``grid`` (docs/performance.md, "Which back end").
 """
 
@@ -32,9 +33,10 @@ from mobo.control.behaviours.base import Behaviour
 from mobo.types import RobotSpec, positive
 
 __all__ = [
-    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "LOOK_AHEAD_TIME",
-    "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE", "behaviours",
-    "heading_horizon", "inside_margin", "method_options", "safety_margin", "sensing_range",
+    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "HIERARCHICAL_HEADING_SLACK",
+    "LOOK_AHEAD_TIME", "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE",
+    "behaviours", "heading_horizon", "hierarchical_tolerance", "inside_margin", "method_options",
+    "safety_margin", "sensing_range",
 ]
 
 #: The back end ``Controller`` and the ``mobo`` commands use unless told otherwise: the exact
@@ -97,11 +99,46 @@ HEADING_TURN = math.radians(20.0)
 #: library's 45 deg (a 29 deg band) stops the robot in front of every obstacle.
 HEADING_BETA = math.radians(90.0)
 
-#: Method options that go with the derived heading (per method name; other methods: none).
-#: The hierarchical method's 0.05 stage tolerance was set for the steeper library heading
-#: (T_h = 1 s, beta = 45 deg); with the flatter derived heading it swallows every heading
-#: difference in the window and the robot circles; 0.01 restores the angular resolution.
-METHOD_OPTIONS: dict[str, dict[str, Any]] = {"hierarchical": {"tolerance": 0.01}}
+#: Heading slack [rad] of the hierarchical method: its stage tolerance is the heading score
+#: lost at this heading error (:func:`hierarchical_tolerance`). With the derived heading
+#: (T_h = the time to turn :data:`HEADING_TURN` at full rate) a heading error maps to the same
+#: fraction of omega_max on every robot, so the rule is one angle for all of them: 6 deg is
+#: a turn-rate band of about 0.3 omega_max around the heading stage's best.
+HIERARCHICAL_HEADING_SLACK = math.radians(6.0)
+
+
+def hierarchical_tolerance(beta: float = HEADING_BETA,
+                           slack: float = HIERARCHICAL_HEADING_SLACK) -> float:
+    """Stage tolerance of the hierarchical method: 1 - 1 / (1 + (slack / beta)^2).
+
+    Each stage keeps the earlier stages within the tolerance of their optima (score units);
+    for the heading's Pi function of width ``beta`` that is the score lost at a heading error
+    of ``slack``. The library's 0.05 was set for its steeper heading (T_h = 1 s, beta =
+    45 deg); with the flat derived heading it admits 20 deg and the robot circles. Measured
+    on the 40 training worlds of ``mobo compare --split train`` (cylinder, grid, the
+    ``defaults`` preset; successes of the 33 static worlds, all contact-free): tolerance 0.02
+    1, 0.01 (9 deg, the earlier rule and the suite presets' value) 22, 0.0075 (8 deg) 30,
+    0.005 31, **0.0044 (6 deg) 32**, 0.0025 31, 0.001 23 (10 stuck: the stages tell apart
+    commands that differ by noise and the robot stands); the losses at 0.01 were timeouts,
+    circling at full speed a metre or two from the goal.
+
+    Args:
+        beta: the heading Pi function's width [rad] (default :data:`HEADING_BETA`).
+        slack: heading error [rad] the tolerance admits (default
+            :data:`HIERARCHICAL_HEADING_SLACK`).
+
+    Returns:
+        The tolerance in score units, in (0, 1).
+
+    """
+    r = positive("slack", slack) / positive("beta", beta)
+    return 1.0 - 1.0 / (1.0 + r * r)
+
+
+#: Method options that go with the derived heading (per method name; other methods: none):
+#: the hierarchical stage tolerance of :func:`hierarchical_tolerance` (0.0044).
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {
+    "hierarchical": {"tolerance": hierarchical_tolerance()}}
 
 
 def sensing_range(robot: RobotSpec, sensor_range: float | None = None) -> float:

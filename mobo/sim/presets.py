@@ -194,11 +194,13 @@ _LOOP_NOTES = {
         "width 90 deg: with aspiration 0.7 the heading is "
         "satisfied within beta*sqrt(1/0.7-1) = 59 deg of the goal bearing; the library's "
         "45 deg (29 deg band) stops the robot in front of every obstacle",
-    "method_options.hierarchical.tolerance": "derived: mobo.control.defaults."
-        "METHOD_OPTIONS. The library's 0.05 was set for its steeper "
-        "heading (T_h = 1 s, beta = 45 deg); with this flatter heading it swallows every "
-        "heading difference in the window and the robot circles; 0.01 restores the "
-        "angular resolution",
+    "method_options.hierarchical.tolerance": "0.01, hand-set on the suite; not the derived "
+        "rule (mobo.control.defaults.hierarchical_tolerance: 0.0044, the heading score lost "
+        "at 6 deg), kept so the suite's records stay. The library's 0.05 was set for its "
+        "steeper heading (T_h = 1 s, beta = 45 deg); with this flatter heading it swallows "
+        "every heading difference in the window and the robot circles; 0.01 restores the "
+        "angular resolution. On the 40 training worlds (cylinder, grid) this preset solved "
+        "25 of the 33 static worlds with 0.01 and 32 with 0.0044 (docs/integration.md)",
     "inside_margin": "a reading inside the body is sensor noise (infrared sigma ~10 cm "
         "at short range); every candidate's clearance would be 0 and the robot would stop",
     "stuck_time": "no progress out of a 10 cm disc for 10 s ends the episode as stuck",
