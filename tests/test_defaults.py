@@ -10,6 +10,7 @@ import pytest
 
 from mobo import Controller, Observation, RobotSpec
 from mobo.control import defaults
+from mobo.control.behaviours import Clearance, Forward, Heading
 from mobo.control.safety import stopping_distance
 from mobo.exceptions import ConfigError
 
@@ -243,3 +244,40 @@ def test_the_loop_tells_the_controller_its_sensors_field_of_view():
     assert _sensor_fov(Laser2D(fov=math.radians(270.0), seed=0)) == pytest.approx(
         math.radians(270.0))
     assert _sensor_fov(object()) is None
+
+
+def _drive_past_post(spec, sensor_range, behaviours, steps=400):
+    """Unicycle loop: a 6 cm post 0.3 m ahead (1 cm off the line), goal 0.72 m: the end."""
+    post, radius, goal = np.array([0.3, 0.012]), 0.06, np.array([0.72, 0.0])
+    a = np.linspace(0.0, 2.0 * np.pi, 360, endpoint=False)
+    outline = post + radius * np.c_[np.cos(a), np.sin(a)]
+    c = Controller(spec, "hierarchical", sensor_range=sensor_range, behaviours=behaviours)
+    x = y = th = v = w = 0.0
+    for _ in range(steps):
+        cs, sn = math.cos(th), math.sin(th)
+        d = outline - (x, y)
+        pts = np.c_[cs * d[:, 0] + sn * d[:, 1], -sn * d[:, 0] + cs * d[:, 1]]
+        g = goal - (x, y)
+        if math.hypot(*g) < 0.15:
+            return "arrived"
+        cmd = c.step(Observation(pts[np.hypot(*pts.T) < sensor_range],
+                                 (cs * g[0] + sn * g[1], -sn * g[0] + cs * g[1]), v, w))
+        v, w = cmd.v, cmd.omega
+        th += w * spec.period
+        x, y = x + v * math.cos(th) * spec.period, y + v * math.sin(th) * spec.period
+        if math.hypot(x - post[0], y - post[1]) < radius + spec.radius:
+            return "contact"
+    return "timeout"
+
+
+def test_hierarchical_serves_speed_before_heading_and_passes_a_post():
+    """Derived priorities are clearance > speed > heading; with them hierarchical passes a post
+    that the paper's order (speed last) creeps toward until the time runs out."""
+    spec, rng = ROBOTS["cylinder"]
+    prio = {b.name: b.priority for b in defaults.behaviours(spec)}
+    assert prio == defaults.PRIORITIES
+    assert prio["clearance"] > prio["forward"] > prio["heading"]
+    assert _drive_past_post(spec, rng, None) == "arrived"
+    paper_order = [Forward(), Heading(horizon=defaults.heading_horizon(spec),
+                                      beta=defaults.HEADING_BETA), Clearance()]
+    assert _drive_past_post(spec, rng, paper_order) == "timeout"

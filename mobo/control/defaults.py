@@ -18,6 +18,7 @@ The rules, in SI units (metres, seconds, radians):
   margin's edge;
 * heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
   :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
+* priorities (:data:`PRIORITIES`, the hierarchical method's order): clearance, speed, heading;
 * method options (:func:`method_options`): the hierarchical stage tolerance for that heading,
   the score lost at a 6 deg heading error (:func:`hierarchical_tolerance`);
 * back end (:data:`DEFAULT_SOLVER`): ``grid`` (docs/performance.md, "Which back end").
@@ -35,8 +36,8 @@ from mobo.types import RobotSpec, positive
 __all__ = [
     "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "HIERARCHICAL_HEADING_SLACK",
     "LOOK_AHEAD_TIME", "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE",
-    "behaviours", "heading_horizon", "hierarchical_tolerance", "inside_margin", "method_options",
-    "safety_margin", "sensing_range",
+    "PRIORITIES", "behaviours", "heading_horizon", "hierarchical_tolerance", "inside_margin",
+    "method_options", "safety_margin", "sensing_range",
 ]
 
 #: The back end ``Controller`` and the ``mobo`` commands use unless told otherwise: the exact
@@ -183,15 +184,35 @@ def heading_horizon(robot: RobotSpec) -> float:
     return periods * robot.period
 
 
+#: Priorities of the derived behaviours (the hierarchical method serves larger first; no other
+#: method reads them): clearance, then speed, then heading. The library's order (clearance,
+#: heading, speed; the paper's) leaves speed to the last stage: with the flat derived heading
+#: every slow, tight arc keeps the full clearance and a heading near the goal bearing, so in
+#: front of an obstacle the robot creeps on them (v of a few cm/s, ``ok``) until the stuck
+#: test. Speed second picks the fastest of the fully clear arcs, which lead past the obstacle;
+#: the heading then chooses among those. Measured with ``Controller(robot, "hierarchical")``
+#: (grid): the 0.2 m / 1 m/s disc with a 360 deg 5 m laser on the first 12 training worlds
+#: 3 -> 9 of 10 static worlds (7 stuck before, no contacts either way); the IR-SIM example
+#: arrives in 223 steps (before: stood 9.2 m from the goal for 600 steps); 40 training worlds,
+#: cylinder (``defaults`` preset): 32 of the 33 static worlds either way, no static contact,
+#: but the faster robot meets the moving obstacles of ``train_moving`` more often (contacts in
+#: 6 of its 7 worlds, 3 before; moving obstacles are issue 12's). ``mobo tune`` found the same
+#: order for the cylinder (tuned-cylinder-hierarchical).
+PRIORITIES = {"clearance": 3, "forward": 2, "heading": 1}
+
+
 def behaviours(robot: RobotSpec) -> list[Behaviour]:
     """The paper's forward, heading and clearance behaviours shaped for ``robot``.
 
     Forward and clearance keep the library's intervals, weights and aspirations; the
     heading takes :func:`heading_horizon` and :data:`HEADING_BETA` (the library's
-    ``Heading()`` stays the paper's Pi function, beta 45 deg, T_h 1 s).
+    ``Heading()`` stays the paper's Pi function, beta 45 deg, T_h 1 s); the priorities are
+    :data:`PRIORITIES`.
     """
-    return [Forward(), Heading(horizon=heading_horizon(robot), beta=HEADING_BETA),
-            Clearance()]
+    return [Forward(priority=PRIORITIES["forward"]),
+            Heading(horizon=heading_horizon(robot), beta=HEADING_BETA,
+                    priority=PRIORITIES["heading"]),
+            Clearance(priority=PRIORITIES["clearance"])]
 
 
 def method_options(method: str) -> dict[str, Any]:
