@@ -77,7 +77,8 @@ def inside_margin(safety_margin: float) -> float:
     recede from them): 70/80, 0 contacts, IWGP timing out beside walls; moving every reading
     inside the margin to its edge: 73/80, 0 contacts, but in the IR-SIM example (a 1 mm lidar,
     no reading inside the body) hierarchical then stood at its first wall (timeout, 6.1 m from
-    the goal) where this rule arrives in 148 steps; beyond the margin (the suite presets'
+    the goal) where this rule arrived in 148 steps (with the paper's priority order; that stand
+    was hierarchical's creep, :data:`PRIORITIES`); beyond the margin (the suite presets'
     1.5 cm) the robot creeps into a wall whose readings are a few millimetres away (issue 12).
 
     Args:
