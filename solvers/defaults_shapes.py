@@ -79,7 +79,7 @@ def main() -> None:
 
     shape, preset, n, out = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
     methods = (sys.argv[5] if len(sys.argv) > 5 else "weighted,hierarchical,goal,iwgp").split(",")
-    worlds = BARN_WORLDS if shape == "barn" else training_worlds(40, 0)[:n]
+    worlds: list[Any] = BARN_WORLDS if shape == "barn" else training_worlds(40, 0)[:n]
     with open(out, "a") as f:
         for w in worlds:
             for m in methods:
