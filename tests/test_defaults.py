@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from mobo import Controller, Observation, RobotSpec
 from mobo.control import defaults
+from mobo.control.behaviours import Clearance, Forward, Heading
 from mobo.control.safety import stopping_distance
 from mobo.exceptions import ConfigError
 
@@ -82,7 +84,7 @@ def test_controller_alone_takes_the_derived_settings(robot):
     heading = next(b for b in c.behaviours if b.name == "heading")
     assert heading.horizon == defaults.heading_horizon(spec)
     assert heading.beta == defaults.HEADING_BETA
-    assert c.method.tolerance == 0.01
+    assert c.method.tolerance == defaults.hierarchical_tolerance()
     assert c.inside_distance == spec.radius + defaults.inside_margin(c.safety_margin)
     assert c.inside_distance == spec.radius + c.safety_margin
     assert Controller(spec, "iwgp", safety_margin=0.07).inside_distance == spec.radius + 0.07
@@ -179,13 +181,40 @@ def test_presets_that_say_derived_hold_the_rules_values():
         ("barn-jackal-rect", "controller.safety_margin",
          get_preset("barn-jackal-rect").controller["safety_margin"],
          defaults.safety_margin(rect)),
-        ("cylinder", "method_options.hierarchical.tolerance",
-         get_preset("cylinder").method_options["hierarchical"]["tolerance"],
-         defaults.method_options("hierarchical")["tolerance"]),
     ]
     for name, key, value, rule in checks:
         assert value == rule, (name, key)
         assert get_preset(name).notes[key].startswith("derived:"), (name, key)
+    # the suite presets' hand-set hierarchical tolerance is not the rule, and says so
+    key = "method_options.hierarchical.tolerance"
+    for name in ("cylinder", "snake"):
+        pre = get_preset(name)
+        assert pre.method_options["hierarchical"]["tolerance"] != defaults.method_options(
+            "hierarchical")["tolerance"]
+        assert not pre.notes[key].startswith("derived:"), name
+        assert "hierarchical_tolerance" in pre.notes[key], name
+
+
+def test_hierarchical_tolerance_is_the_heading_score_lost_at_the_slack():
+    """The derived tolerance is the Pi function's loss at a 6 deg heading error (0.0044)."""
+    from mobo.control.behaviours import Heading
+    from mobo.control.situation import Candidates
+
+    tol = defaults.method_options("hierarchical")["tolerance"]
+    assert tol == pytest.approx(0.004425, abs=1e-6)
+    assert tol == defaults.hierarchical_tolerance(defaults.HEADING_BETA,
+                                                  defaults.HIERARCHICAL_HEADING_SLACK)
+    h = Heading(horizon=1.0, beta=defaults.HEADING_BETA)
+    # a turn rate that ends the 1 s horizon 6 deg off a target straight ahead
+    cands = Candidates([0.1], [defaults.HIERARCHICAL_HEADING_SLACK],
+                       SimpleNamespace(theta_target=0.0))
+    assert 1.0 - float(h.evaluate(cands)[0]) == pytest.approx(tol, rel=1e-9)
+    assert defaults.hierarchical_tolerance(math.radians(45.0)) > tol  # a steeper Pi loses more
+    for bad in ({"slack": 0.0}, {"beta": -1.0}, {"slack": math.nan}):
+        with pytest.raises(ConfigError):
+            defaults.hierarchical_tolerance(**bad)
+    spec, _ = ROBOTS["cylinder"]
+    assert Controller(spec, "hierarchical").method.tolerance == tol
 
 
 def test_defaults_preset_gives_the_bare_controller():
@@ -215,3 +244,40 @@ def test_the_loop_tells_the_controller_its_sensors_field_of_view():
     assert _sensor_fov(Laser2D(fov=math.radians(270.0), seed=0)) == pytest.approx(
         math.radians(270.0))
     assert _sensor_fov(object()) is None
+
+
+def _drive_past_post(spec, sensor_range, behaviours, steps=400):
+    """Unicycle loop: a 6 cm post 0.3 m ahead (1 cm off the line), goal 0.72 m: the end."""
+    post, radius, goal = np.array([0.3, 0.012]), 0.06, np.array([0.72, 0.0])
+    a = np.linspace(0.0, 2.0 * np.pi, 360, endpoint=False)
+    outline = post + radius * np.c_[np.cos(a), np.sin(a)]
+    c = Controller(spec, "hierarchical", sensor_range=sensor_range, behaviours=behaviours)
+    x = y = th = v = w = 0.0
+    for _ in range(steps):
+        cs, sn = math.cos(th), math.sin(th)
+        d = outline - (x, y)
+        pts = np.c_[cs * d[:, 0] + sn * d[:, 1], -sn * d[:, 0] + cs * d[:, 1]]
+        g = goal - (x, y)
+        if math.hypot(*g) < 0.15:
+            return "arrived"
+        cmd = c.step(Observation(pts[np.hypot(*pts.T) < sensor_range],
+                                 (cs * g[0] + sn * g[1], -sn * g[0] + cs * g[1]), v, w))
+        v, w = cmd.v, cmd.omega
+        th += w * spec.period
+        x, y = x + v * math.cos(th) * spec.period, y + v * math.sin(th) * spec.period
+        if math.hypot(x - post[0], y - post[1]) < radius + spec.radius:
+            return "contact"
+    return "timeout"
+
+
+def test_hierarchical_serves_speed_before_heading_and_passes_a_post():
+    """Derived priorities are clearance > speed > heading; with them hierarchical passes a post
+    that the paper's order (speed last) creeps toward until the time runs out."""
+    spec, rng = ROBOTS["cylinder"]
+    prio = {b.name: b.priority for b in defaults.behaviours(spec)}
+    assert prio == defaults.PRIORITIES
+    assert prio["clearance"] > prio["forward"] > prio["heading"]
+    assert _drive_past_post(spec, rng, None) == "arrived"
+    paper_order = [Forward(), Heading(horizon=defaults.heading_horizon(spec),
+                                      beta=defaults.HEADING_BETA), Clearance()]
+    assert _drive_past_post(spec, rng, paper_order) == "timeout"

@@ -18,7 +18,9 @@ The rules, in SI units (metres, seconds, radians):
   margin's edge;
 * heading behaviour (:func:`heading_horizon`, :data:`HEADING_BETA`): the time to turn
   :data:`HEADING_TURN` at full rate, in whole control periods, and a 90 deg wide Pi function;
-* method options (:func:`method_options`): the hierarchical stage tolerance for that heading;
+* priorities (:data:`PRIORITIES`, the hierarchical method's order): clearance, speed, heading;
+* method options (:func:`method_options`): the hierarchical stage tolerance for that heading,
+  the score lost at a 6 deg heading error (:func:`hierarchical_tolerance`);
 * back end (:data:`DEFAULT_SOLVER`): ``grid`` (docs/performance.md, "Which back end").
 """
 
@@ -32,9 +34,10 @@ from mobo.control.behaviours.base import Behaviour
 from mobo.types import RobotSpec, positive
 
 __all__ = [
-    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "LOOK_AHEAD_TIME",
-    "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE", "behaviours",
-    "heading_horizon", "inside_margin", "method_options", "safety_margin", "sensing_range",
+    "DEFAULT_SOLVER", "HEADING_BETA", "HEADING_TURN", "HIERARCHICAL_HEADING_SLACK",
+    "LOOK_AHEAD_TIME", "MARGIN_STEP", "METHOD_OPTIONS", "NOISE_ALLOWANCE", "PAPER_SENSING_RANGE",
+    "PRIORITIES", "behaviours", "heading_horizon", "hierarchical_tolerance", "inside_margin",
+    "method_options", "safety_margin", "sensing_range",
 ]
 
 #: The back end ``Controller`` and the ``mobo`` commands use unless told otherwise: the exact
@@ -74,7 +77,8 @@ def inside_margin(safety_margin: float) -> float:
     recede from them): 70/80, 0 contacts, IWGP timing out beside walls; moving every reading
     inside the margin to its edge: 73/80, 0 contacts, but in the IR-SIM example (a 1 mm lidar,
     no reading inside the body) hierarchical then stood at its first wall (timeout, 6.1 m from
-    the goal) where this rule arrives in 148 steps; beyond the margin (the suite presets'
+    the goal) where this rule arrived in 148 steps (with the paper's priority order; that stand
+    was hierarchical's creep, :data:`PRIORITIES`); beyond the margin (the suite presets'
     1.5 cm) the robot creeps into a wall whose readings are a few millimetres away (issue 12).
 
     Args:
@@ -97,11 +101,46 @@ HEADING_TURN = math.radians(20.0)
 #: library's 45 deg (a 29 deg band) stops the robot in front of every obstacle.
 HEADING_BETA = math.radians(90.0)
 
-#: Method options that go with the derived heading (per method name; other methods: none).
-#: The hierarchical method's 0.05 stage tolerance was set for the steeper library heading
-#: (T_h = 1 s, beta = 45 deg); with the flatter derived heading it swallows every heading
-#: difference in the window and the robot circles; 0.01 restores the angular resolution.
-METHOD_OPTIONS: dict[str, dict[str, Any]] = {"hierarchical": {"tolerance": 0.01}}
+#: Heading slack [rad] of the hierarchical method: its stage tolerance is the heading score
+#: lost at this heading error (:func:`hierarchical_tolerance`). With the derived heading
+#: (T_h = the time to turn :data:`HEADING_TURN` at full rate) a heading error maps to the same
+#: fraction of omega_max on every robot, so the rule is one angle for all of them: 6 deg is
+#: a turn-rate band of about 0.3 omega_max around the heading stage's best.
+HIERARCHICAL_HEADING_SLACK = math.radians(6.0)
+
+
+def hierarchical_tolerance(beta: float = HEADING_BETA,
+                           slack: float = HIERARCHICAL_HEADING_SLACK) -> float:
+    """Stage tolerance of the hierarchical method: 1 - 1 / (1 + (slack / beta)^2).
+
+    Each stage keeps the earlier stages within the tolerance of their optima (score units);
+    for the heading's Pi function of width ``beta`` that is the score lost at a heading error
+    of ``slack``. The library's 0.05 was set for its steeper heading (T_h = 1 s, beta =
+    45 deg); with the flat derived heading it admits 20 deg and the robot circles. Measured
+    on the 40 training worlds of ``mobo compare --split train`` (cylinder, grid, the
+    ``defaults`` preset; successes of the 33 static worlds, all contact-free): tolerance 0.02
+    1, 0.01 (9 deg, the earlier rule and the suite presets' value) 22, 0.0075 (8 deg) 30,
+    0.005 31, **0.0044 (6 deg) 32**, 0.0025 31, 0.001 23 (10 stuck: the stages tell apart
+    commands that differ by noise and the robot stands); the losses at 0.01 were timeouts,
+    circling at full speed a metre or two from the goal.
+
+    Args:
+        beta: the heading Pi function's width [rad] (default :data:`HEADING_BETA`).
+        slack: heading error [rad] the tolerance admits (default
+            :data:`HIERARCHICAL_HEADING_SLACK`).
+
+    Returns:
+        The tolerance in score units, in (0, 1).
+
+    """
+    r = positive("slack", slack) / positive("beta", beta)
+    return 1.0 - 1.0 / (1.0 + r * r)
+
+
+#: Method options that go with the derived heading (per method name; other methods: none):
+#: the hierarchical stage tolerance of :func:`hierarchical_tolerance` (0.0044).
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {
+    "hierarchical": {"tolerance": hierarchical_tolerance()}}
 
 
 def sensing_range(robot: RobotSpec, sensor_range: float | None = None) -> float:
@@ -146,15 +185,35 @@ def heading_horizon(robot: RobotSpec) -> float:
     return periods * robot.period
 
 
+#: Priorities of the derived behaviours (the hierarchical method serves larger first; no other
+#: method reads them): clearance, then speed, then heading. The library's order (clearance,
+#: heading, speed; the paper's) leaves speed to the last stage: with the flat derived heading
+#: every slow, tight arc keeps the full clearance and a heading near the goal bearing, so in
+#: front of an obstacle the robot creeps on them (v of a few cm/s, ``ok``) until the stuck
+#: test. Speed second picks the fastest of the fully clear arcs, which lead past the obstacle;
+#: the heading then chooses among those. Measured with ``Controller(robot, "hierarchical")``
+#: (grid): the 0.2 m / 1 m/s disc with a 360 deg 5 m laser on the first 12 training worlds
+#: 3 -> 9 of 10 static worlds (7 stuck before, no contacts either way); the IR-SIM example
+#: arrives in 223 steps (before: stood 9.2 m from the goal for 600 steps); 40 training worlds,
+#: cylinder (``defaults`` preset): 32 of the 33 static worlds either way, no static contact,
+#: but the faster robot meets the moving obstacles of ``train_moving`` more often (contacts in
+#: 6 of its 7 worlds, 3 before; moving obstacles are issue 12's). ``mobo tune`` found the same
+#: order for the cylinder (tuned-cylinder-hierarchical).
+PRIORITIES = {"clearance": 3, "forward": 2, "heading": 1}
+
+
 def behaviours(robot: RobotSpec) -> list[Behaviour]:
     """The paper's forward, heading and clearance behaviours shaped for ``robot``.
 
     Forward and clearance keep the library's intervals, weights and aspirations; the
     heading takes :func:`heading_horizon` and :data:`HEADING_BETA` (the library's
-    ``Heading()`` stays the paper's Pi function, beta 45 deg, T_h 1 s).
+    ``Heading()`` stays the paper's Pi function, beta 45 deg, T_h 1 s); the priorities are
+    :data:`PRIORITIES`.
     """
-    return [Forward(), Heading(horizon=heading_horizon(robot), beta=HEADING_BETA),
-            Clearance()]
+    return [Forward(priority=PRIORITIES["forward"]),
+            Heading(horizon=heading_horizon(robot), beta=HEADING_BETA,
+                    priority=PRIORITIES["heading"]),
+            Clearance(priority=PRIORITIES["clearance"])]
 
 
 def method_options(method: str) -> dict[str, Any]:
