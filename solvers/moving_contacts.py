@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from moving_worlds import SUITE, scenario_of  # noqa: E402
+from moving_worlds import scenario_of, select_worlds  # noqa: E402
 
 #: A fresh return this near an obstacle's surface [m] is a return of that obstacle.
 SEEN = 0.02
@@ -194,14 +194,7 @@ def main() -> None:
     ap.add_argument("--ring", type=int, default=None)
     ap.add_argument("--jobs", type=int, default=1)
     a = ap.parse_args()
-    if a.worlds == "generated":
-        lo, hi = (int(x) for x in a.world_seeds.split("-"))
-        if not (1000 <= lo <= hi <= 9999):
-            raise SystemExit("--world-seeds: training seeds are 1000-9999")
-        names, seeds = [f"gen:{s}" for s in range(lo, hi + 1)], [0]
-    else:
-        names = list(SUITE) if a.worlds == "suite" else ["train_moving"]
-        seeds = [int(s) for s in a.seeds.split(",")]
+    names, seeds = select_worlds(a.worlds, a.seeds, a.world_seeds)
     jobs = [(n, m, a.plant, s, a.ring) for n in names for m in a.methods.split(",")
             for s in seeds]
     with Pool(a.jobs) as pool:

@@ -124,6 +124,22 @@ def run(job: tuple[str, str, str, int, int | None, bool | dict[str, Any]]) -> di
             "wall": time.perf_counter() - t0}
 
 
+def select_worlds(worlds: str, seeds: str, world_seeds: str) -> tuple[list[str], list[int]]:
+    """The scenario names and episode seeds of ``--worlds`` / ``--seeds`` / ``--world-seeds``.
+
+    ``generated``: the generated moving worlds at the training world seeds ``LO-HI`` (within
+    1000-9999), one episode each; ``suite`` / ``train``: the suite's moving scenarios or
+    ``train_moving`` at the comma-separated seeds.
+    """
+    if worlds == "generated":
+        lo, hi = (int(x) for x in world_seeds.split("-"))
+        if not (1000 <= lo <= hi <= 9999):
+            raise SystemExit("--world-seeds: training seeds are 1000-9999")
+        return [f"gen:{s}" for s in range(lo, hi + 1)], [0]
+    names = list(SUITE) if worlds == "suite" else ["train_moving"]
+    return names, [int(s) for s in seeds.split(",")]
+
+
 def main() -> None:
     """Parse the arguments, run the episodes, print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -140,14 +156,7 @@ def main() -> None:
                     help="evasion look-ahead [s] to measure (training only; 0: no evasion)")
     ap.add_argument("--jobs", type=int, default=1)
     a = ap.parse_args()
-    if a.worlds == "generated":
-        lo, hi = (int(x) for x in a.world_seeds.split("-"))
-        if not (1000 <= lo <= hi <= 9999):
-            raise SystemExit("--world-seeds: training seeds are 1000-9999")
-        names, seeds = [f"gen:{s}" for s in range(lo, hi + 1)], [0]
-    else:
-        names = list(SUITE) if a.worlds == "suite" else ["train_moving"]
-        seeds = [int(s) for s in a.seeds.split(",")]
+    names, seeds = select_worlds(a.worlds, a.seeds, a.world_seeds)
     params = {k: float(v) if "." in v else int(v)
               for k, v in (kv.split("=") for kv in a.tracker.split(",") if kv)}
     on: bool | dict[str, Any] = (params or True) if a.tracking == "on" else False

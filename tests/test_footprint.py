@@ -11,27 +11,23 @@ from hypothesis import strategies as st
 
 from mobo import ConfigError, arc_distance
 from mobo.control.footprint import Disc, Polygon
+from mobo.control.geometry import arc_pose
 
 JACKAL = Polygon.rectangle(0.42, 0.33)
 
 
 def rollout(fp, v, w, points, max_range, ds=2e-4):
-    """First path length at which a point is inside the footprint, by small steps."""
+    """First path length at which a point is inside the footprint, by small steps (v != 0).
+
+    Steps the robot's pose itself (``arc_pose``, time = path length / |v|), forward or backward.
+    """
     pts = np.asarray(points, float)
-    n = int(max_range / ds) + 1
-    s = np.arange(n) * ds
-    if v > 0:
-        k = w / v
-        th = k * s
-        x = np.where(abs(k) < 1e-12, s, np.sin(th) / np.where(k == 0, 1, k))
-        y = np.where(abs(k) < 1e-12, 0.0, (1 - np.cos(th)) / np.where(k == 0, 1, k))
-    else:
-        return None
+    s = np.arange(int(max_range / ds) + 1) * ds
+    x, y, th = arc_pose(v, w, s / abs(v))
     for xi, yi, ti, si in zip(x, y, th, s, strict=True):
         c, sn = math.cos(ti), math.sin(ti)
         dx, dy = pts[:, 0] - xi, pts[:, 1] - yi
-        local = np.column_stack((c * dx + sn * dy, -sn * dx + c * dy))
-        if fp.contains(local).any():
+        if fp.contains(np.column_stack((c * dx + sn * dy, -sn * dx + c * dy))).any():
             return si
     return max_range
 

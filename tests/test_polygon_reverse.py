@@ -2,35 +2,17 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mobo.control.footprint import Polygon
-from mobo.control.geometry import arc_pose
+from tests.test_footprint import rollout as backward_rollout  # it steps backward arcs too
 
 JACKAL = Polygon.rectangle(0.42, 0.33)
 #: An outline with no front-back symmetry (a mirror mistake shows): offset rectangle, pentagon.
 ASYMMETRIC = (Polygon.rectangle(0.42, 0.33, offset=0.08),
               Polygon(((0.3, 0.0), (0.1, 0.2), (-0.25, 0.15), (-0.2, -0.18), (0.05, -0.22))))
-
-
-def backward_rollout(fp, v, w, points, max_range, ds=2e-4):
-    """First path length at which a point is inside the footprint backing along (v < 0, w).
-
-    Steps the robot's pose itself (arc_pose with v < 0, time = path / |v|), not the mirror.
-    """
-    pts = np.asarray(points, float)
-    s = np.arange(int(max_range / ds) + 1) * ds
-    x, y, th = arc_pose(v, w, s / abs(v))
-    for xi, yi, ti, si in zip(x, y, th, s, strict=True):
-        c, sn = math.cos(ti), math.sin(ti)
-        dx, dy = pts[:, 0] - xi, pts[:, 1] - yi
-        if fp.contains(np.column_stack((c * dx + sn * dy, -sn * dx + c * dy))).any():
-            return si
-    return max_range
 
 
 _POINTS = st.lists(st.tuples(st.floats(-1.5, 1.0), st.floats(-1.0, 1.0)), min_size=1,
