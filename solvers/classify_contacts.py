@@ -41,6 +41,9 @@ from mobo.control.safety import SafetyFilter
 from mobo.sim.plants.base import OBSTACLE_QUERY
 from mobo.types import to_frame
 
+#: A record's ``guide`` (when the scan-map guide engaged) -> ``simulate``'s guide option.
+RECORDED_GUIDES = {"always": loop.GUIDE_MODES["map"], "stalled": loop.GUIDE_MODES["map-stalled"]}
+
 #: Distance [m] within which a return (or a known point) counts as "at" the contact point.
 TOL = 0.02
 
@@ -207,8 +210,8 @@ def main() -> None:
             continue
         REC.reset()
         kw = {} if r.get("world_seed") is None else {"world_seed": r["world_seed"]}
-        if r.get("guide") is not None:
-            kw["guide"] = r["guide"]
+        if r.get("guide") is not None:  # a record names when its map guide engaged
+            kw["guide"] = RECORDED_GUIDES[r["guide"]]
         ep = loop.simulate(r["scenario"], r["method"], plant=r["plant"], seed=r["seed"],
                            solver="grid", record=False, **kw)
         res = [mechanism(ep, k) for k in first_contacts(ep.clearance)]
