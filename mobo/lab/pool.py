@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import signal
-from collections.abc import Callable, Generator, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, TypeVar
 
@@ -22,10 +22,6 @@ R = TypeVar("R")
 
 #: Seconds to wait for a terminated worker to exit.
 JOIN_TIMEOUT = 5.0
-#: Items in flight per worker: the pool is fed as items finish, not all at once. Thousands of
-#: futures submitted up front fill the executor's wake-up pipe (CPython gh-105829) and leave
-#: that many to cancel on Ctrl-C (gh-94440: a shutdown can hang after cancellations).
-IN_FLIGHT = 2
 
 
 def worker_init() -> None:
@@ -47,16 +43,6 @@ def _stop(ex: ProcessPoolExecutor) -> None:
     ex.shutdown(wait=True)
 
 
-def _top_up(ex: ProcessPoolExecutor, fn: Callable[[T], R], todo: Iterator[tuple[int, T]],
-            futs: dict[Future[Any], int], limit: int) -> None:
-    """Submit items from ``todo`` until ``limit`` are in flight (or none is left)."""
-    while len(futs) < limit:
-        nxt = next(todo, None)
-        if nxt is None:
-            return
-        futs[ex.submit(fn, nxt[1])] = nxt[0]
-
-
 def imap_unordered(fn: Callable[[T], R], items: Sequence[T],
                    n_jobs: int) -> Generator[tuple[int, R], None, None]:
     """Yield ``(index, fn(item))`` as the items finish in ``n_jobs`` worker processes.
@@ -72,15 +58,13 @@ def imap_unordered(fn: Callable[[T], R], items: Sequence[T],
     """
     ex = ProcessPoolExecutor(n_jobs, initializer=worker_init)
     finished = False
-    todo = iter(enumerate(items))
-    futs: dict[Future[Any], int] = {}
     try:
-        _top_up(ex, fn, todo, futs, IN_FLIGHT * n_jobs)
-        while futs:
-            done, _ = wait(futs, return_when=FIRST_COMPLETED)
+        futs: dict[Future[Any], int] = {ex.submit(fn, it): i for i, it in enumerate(items)}
+        pending = set(futs)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
-                yield futs.pop(f), f.result()
-            _top_up(ex, fn, todo, futs, IN_FLIGHT * n_jobs)
+                yield futs[f], f.result()
         finished = True
     finally:
         if finished:
