@@ -22,6 +22,15 @@ GRID = ["--methods", "iwgp,goal,weighted,hierarchical", "--solver", "grid", "--s
         "--jobs", "2"]
 
 
+def _default_sigint() -> None:
+    """In the child: SIGINT back to its default, as in a terminal's foreground job.
+
+    A test run started as a background job of a shell (``cmd &``) inherits SIGINT ignored,
+    and Python then keeps it ignored: the command would never see the Ctrl-C it is tested for.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt(argv: list[str], cwd: Path, started: str) -> tuple[int, str, float]:
     """Run ``mobo argv``, Ctrl-C its process group once ``started`` is on stderr.
 
@@ -32,7 +41,7 @@ def _interrupt(argv: list[str], cwd: Path, started: str) -> tuple[int, str, floa
         "PYTHONPATH", "")])}
     p = subprocess.Popen([sys.executable, "-m", "mobo", *argv], cwd=cwd, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=_default_sigint)
     assert p.stderr is not None
     err = bytearray()
     seen = threading.Event()
