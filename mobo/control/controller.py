@@ -406,6 +406,20 @@ class Controller:
         for engine in self._engines.values():
             engine.reset()
 
+    def follow(self, obs: Observation, cmd: Command) -> None:
+        """Keep the back-out trail through a period another controller steered.
+
+        With a recovery (``v_min < 0``) the trail observes ``obs`` as :meth:`step` does and
+        ``cmd``, the command really sent, becomes :attr:`previous`, so the trail holds only
+        the path really driven (a missed period would join two poses by a chord never
+        driven). Without a recovery nothing is kept.
+        """
+        if self.recovery is None:
+            return
+        self.recovery.observe(number("v", obs.v), number("omega", obs.omega),
+                              _as_pose(obs.pose), self._prev[0])
+        self.previous = (cmd.v, cmd.omega)
+
     @property
     def previous(self) -> tuple[float, float]:
         """The previous command (v [m/s], omega [rad/s]) the next :meth:`step` starts from.

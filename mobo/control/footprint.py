@@ -300,13 +300,10 @@ class Polygon(Footprint):
                    back: NDArray[np.bool_], numpy: bool) -> FloatArray:
         """Flat rows with some backward (``back``): forward ones here, backward mirrored."""
         out = np.empty(vv.shape)
-        ahead, mirror, flipped = ~back, self.mirrored, pts * np.array([-1.0, 1.0])
-        if numpy:
-            out[ahead] = self.arc_distance_numpy(vv[ahead], ww[ahead], pts, max_range)
-            out[back] = mirror.arc_distance_numpy(-vv[back], -ww[back], flipped, max_range)
-        else:
-            out[ahead] = self.arc_distance(vv[ahead], ww[ahead], pts, max_range)
-            out[back] = mirror.arc_distance(-vv[back], -ww[back], flipped, max_range)
+        ahead, flipped = ~back, pts * np.array([-1.0, 1.0])
+        sweep = Polygon.arc_distance_numpy if numpy else Polygon.arc_distance
+        out[ahead] = sweep(self, vv[ahead], ww[ahead], pts, max_range)
+        out[back] = sweep(self.mirrored, -vv[back], -ww[back], flipped, max_range)
         return out
 
     def _spins(self, out: FloatArray, vv: FloatArray, ww: FloatArray, pts: FloatArray,

@@ -525,15 +525,9 @@ class RecoveryController:
 
     def _follow(self, obs: Observation, cmd: Command) -> None:
         """Keep the main controller's back-out trail through a period the bare one steered."""
-        rec = getattr(self.controller, "recovery", None)
-        if rec is None:
-            return
-        pose = None
-        if obs.pose is not None:
-            x, y, th = (float(a) for a in np.asarray(obs.pose, float).reshape(3))
-            pose = (x, y, th)
-        rec.observe(float(obs.v), float(obs.omega), pose, self.controller.previous[0])
-        self.controller.previous = (cmd.v, cmd.omega)
+        follow = getattr(self.controller, "follow", None)
+        if follow is not None:
+            follow(obs, cmd)
 
 
 # ----------------------------------------------------------------------------- an episode

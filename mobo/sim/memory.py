@@ -104,16 +104,8 @@ class ObstacleMemory:
                                   f"must be a finite number {'>' if strict else '>='} 0, "
                                   f"got {x!r}")
             setattr(self, name, float(x))
-        if isinstance(self.max_points, bool) or not isinstance(self.max_points, int | np.integer) \
-                or self.max_points < 1:
-            raise ConfigError("memory.max_points", f"must be an integer >= 1, got "
-                                                   f"{self.max_points!r}")
-        self.max_points = int(self.max_points)
-        if isinstance(self.clear_votes, bool) or not isinstance(self.clear_votes, int | np.integer) \
-                or self.clear_votes < 1:
-            raise ConfigError("memory.clear_votes", f"must be an integer >= 1, got "
-                                                    f"{self.clear_votes!r}")
-        self.clear_votes = int(self.clear_votes)
+        self.max_points = _count("max_points", self.max_points)
+        self.clear_votes = _count("clear_votes", self.clear_votes)
         if self.body_slack is not None:
             b = self.body_slack
             if isinstance(b, bool) or not isinstance(b, int | float) or not math.isfinite(b) \
@@ -252,3 +244,10 @@ class ObstacleMemory:
         if xy.shape[0] == 0:
             return np.zeros((0, 2))
         return to_frame(xy, frame_pose)
+
+
+def _count(name: str, value: object) -> int:
+    """``value`` as an int >= 1 (an ``int`` or numpy integer, not ``bool`` or a float)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ConfigError(f"memory.{name}", f"must be an integer >= 1, got {value!r}")
+    return int(value)
