@@ -226,7 +226,7 @@ INSIDE_MARGIN = 0.015
 #: The closed loop's obstacle memory (issue 12): on in the suite's presets.
 _MEMORY = {"duration": 3.0, "cell": 0.03, "max_points": 300, "max_range": 0.6,
            "keep_radius": 1.2, "clear_width": 0.01, "clear_margin": 0.10,
-           "clear_sigmas": 2.0}
+           "clear_sigmas": 2.0, "clear_votes": 2}
 #: The cylinder's memory: its body is the controller's disc (the snake is seen through its head).
 _CYLINDER_MEMORY = {**_MEMORY, "body_slack": 0.002, "duration": 1.5}
 _MEMORY_NOTES = {
@@ -246,6 +246,14 @@ _MEMORY_NOTES = {
         "(infrared: 10 cm at 8 cm, 5.6 cm in its band): with the fixed 10 cm alone one noisy "
         "long reading in six erased a real wall point beside the robot (12 of the 23 "
         "static contacts of 40 training worlds x 4 methods, solvers/classify_contacts.py)",
+    "memory.clear_votes": "2 (session 8): a point is forgotten only once rays of two "
+        "different updates showed it free. A ray grazing a gap's edge or a post's rim "
+        "within clear_width of a stored edge point erased it (5 of the 6 reserved-set "
+        "contacts and the 1 guided one, solvers/classify_contacts.py); the next pose's rays "
+        "rarely graze the same point, while a noise point in free space keeps being crossed. "
+        "Safety templates at training seeds (240 reactive episodes, solvers/safety_worlds.py "
+        "--train-seeds --memory clear_votes=2): contact episodes 3 -> 0, successes 197 -> "
+        "191 of 240 (docs/results.md, 'The six reserved-set contacts classified')",
     "controller.safety_margin": "derived: mobo.control.defaults.safety_margin (a_max T^2/2 "
         "+ 5 mm, whole cm up: 0.01 m for the cylinder and the snake). "
         "1 cm (issue 12): with the bare radius the safety filter's "
