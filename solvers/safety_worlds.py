@@ -83,9 +83,12 @@ def jobs_for(args: argparse.Namespace) -> list[Any]:
     return out
 
 
-def memory_field(text: str) -> tuple[str, float | int]:
-    """``FIELD=VALUE`` of ``--memory`` as (field, finite number; an integer for digits)."""
+def memory_field(text: str) -> tuple[str, float | int | bool]:
+    """``FIELD=VALUE`` of ``--memory`` as (field, finite number; an integer for digits;
+    ``true`` / ``false`` for a switch)."""
     name, sep, value = text.partition("=")
+    if sep and name.strip() and value.strip().lower() in ("true", "false"):
+        return name.strip(), value.strip().lower() == "true"
     number: float | int
     try:
         number = int(value) if value.strip().isdigit() else float(value)
@@ -167,8 +170,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--time-limit", type=float, default=None, help="override the limit [s]")
     p.add_argument("--memory", type=memory_field, action="append", default=[],
                    metavar="FIELD=VALUE",
-                   help="override one ObstacleMemory parameter of the preset (a number; "
-                        "repeatable), e.g. clear_width=0.002: the study of a memory rule")
+                   help="override one ObstacleMemory parameter of the preset (a number, "
+                        "or true/false; repeatable), e.g. clear_width=0.002: the study of a "
+                        "memory rule")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
     p.add_argument("--json", metavar="OUT", default=None, help="write the records (atomic)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")

@@ -72,6 +72,34 @@ def test_clear_votes_needs_rays_of_that_many_updates() -> None:
         assert len(mem) == 0
 
 
+def test_votes_by_returns_clears_a_single_return_at_once() -> None:
+    """votes_by_returns: a point returned once goes with one grazing update; returned twice, two."""
+    grazing = (np.array([0.0]), np.array([np.inf]))   # passes 5 mm from the point, sees nothing
+    up = (np.array([math.pi / 2]), np.array([0.3]))   # a return at (0, 0.3)
+    for returns, kept_after_one in ((1, 0), (2, 1), (3, 1)):
+        mem = ObstacleMemory(clear_width=0.01, clear_votes=2, votes_by_returns=True,
+                             keep_radius=10.0)
+        for k in range(returns):  # the same cell returned by `returns` updates
+            mem.update(0.01 * k, (0.0, 0.001 * k, 0.0), *up)
+        assert len(mem) == 1 and mem._returns.tolist() == [returns]
+        mem.update(0.1, (-0.3, 0.295, 0.0), *grazing)
+        assert len(mem) == kept_after_one
+        mem.update(0.2, (-0.3, 0.295, 0.0), *grazing)
+        assert len(mem) == 0
+
+
+def test_returns_count_updates_not_rays() -> None:
+    """Two rays of one scan into one cell count one return; other cells keep their own counts."""
+    mem = ObstacleMemory(cell=0.05, clear_width=0.0, keep_radius=10.0)
+    two_rays = (np.array([0.0, 0.01]), np.array([0.51, 0.51]))  # both in the cell at x 0.5
+    mem.update(0.0, (0.0, 0.0, 0.0), *two_rays)
+    assert mem._returns.tolist() == [1]
+    mem.update(0.05, (0.0, 0.0, 0.0), np.array([0.0, 1.0]), np.array([0.52, 0.4]))
+    assert sorted(mem._returns.tolist()) == [1, 2]
+    mem.forget_within(0.52, 0.0, 0.01)
+    assert mem._returns.tolist() == [1] and len(mem) == 1
+
+
 def test_one_point_per_cell_newest_wins() -> None:
     """Two returns in one cell keep only the newer one."""
     mem = ObstacleMemory(cell=0.05, clear_width=0.0)
@@ -100,7 +128,7 @@ def test_time_going_backwards_is_refused() -> None:
 @pytest.mark.parametrize(("field", "value"), [
     ("duration", 0.0), ("cell", -1.0), ("max_range", math.inf), ("keep_radius", "1"),
     ("clear_width", -0.1), ("max_points", 0), ("max_points", 2.5), ("clear_votes", 0),
-    ("clear_votes", 2.0), ("clear_votes", True),
+    ("clear_votes", 2.0), ("clear_votes", True), ("votes_by_returns", 1),
 ])
 def test_bad_parameters_name_the_field(field: str, value: object) -> None:
     """Every bad parameter raises ConfigError naming memory.<field>."""

@@ -37,6 +37,9 @@ from mobo.exceptions import ConfigError
 from mobo.types import to_frame
 
 Pose = tuple[float, float, float]
+#: A memory's points as columns: world xy (M, 2) [m], time (M,) [s], free votes (M,),
+#: returns (M,) (updates that returned into the point's cell).
+Columns = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 @dataclass
@@ -62,6 +65,10 @@ class ObstacleMemory:
             edge of a wall or a post within ``clear_width`` of a stored edge point shows it
             "free" though the obstacle is there (docs/results.md, "The six reserved-set
             contacts classified"); a noise point in free space keeps being crossed.
+        votes_by_returns: with ``True`` a point needs only ``min(clear_votes, returns)``
+            votes, ``returns`` the number of updates whose returns fell in its cell: a single
+            short noisy return (returned once) goes with the first ray through it, while a
+            wall or post point returned again (a real surface) needs ``clear_votes``.
         body_slack: with a robot radius given to :meth:`forget_within` callers (the
             closed loop's :class:`~mobo.sim.stages.ObstacleMemoryStage`), stored points
             deeper than this [m] inside the robot's disc are forgotten: the robot occupies
@@ -86,11 +93,13 @@ class ObstacleMemory:
     clear_margin: float = 0.10
     clear_sigmas: float = 0.0
     clear_votes: int = 1
+    votes_by_returns: bool = False
     body_slack: float | None = None
     noise: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     _xy: np.ndarray = field(init=False, repr=False)
     _t: np.ndarray = field(init=False, repr=False)
     _votes: np.ndarray = field(init=False, repr=False)
+    _returns: np.ndarray = field(init=False, repr=False)
     _now: float = field(init=False, repr=False, default=-math.inf)
 
     def __post_init__(self) -> None:
@@ -106,6 +115,10 @@ class ObstacleMemory:
             setattr(self, name, float(x))
         self.max_points = _count("max_points", self.max_points)
         self.clear_votes = _count("clear_votes", self.clear_votes)
+        if not isinstance(self.votes_by_returns, bool | np.bool_):
+            raise ConfigError("memory.votes_by_returns",
+                              f"must be true or false, got {self.votes_by_returns!r}")
+        self.votes_by_returns = bool(self.votes_by_returns)
         if self.body_slack is not None:
             b = self.body_slack
             if isinstance(b, bool) or not isinstance(b, int | float) or not math.isfinite(b) \
@@ -120,6 +133,7 @@ class ObstacleMemory:
         self._xy = np.zeros((0, 2))
         self._t = np.zeros(0)
         self._votes = np.zeros(0, dtype=np.int64)
+        self._returns = np.zeros(0, dtype=np.int64)
         self._now = -math.inf
 
     def __len__(self) -> int:
@@ -156,17 +170,30 @@ class ObstacleMemory:
             raise ConfigError("ranges", f"need one range per angle, got {r.shape} for {a.shape}")
         self._now = t
         sx, sy, sth = (float(p) for p in sensor_pose)
-        xy, ts, votes = self._xy, self._t, self._votes
-        # age and distance
-        if ts.size:
-            keep = (ts >= t - self.duration - 1e-9) & (
-                np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) <= self.keep_radius)
-            xy, ts, votes = xy[keep], ts[keep], votes[keep]
-        if ts.size and self.clear_width > 0 and a.size:
+        cols = self._columns()
+        if cols[1].size:  # age and distance
+            xy, ts = cols[0], cols[1]
+            cols = _take(cols, (ts >= t - self.duration - 1e-9) & (
+                np.hypot(xy[:, 0] - sx, xy[:, 1] - sy) <= self.keep_radius))
+        if cols[1].size and self.clear_width > 0 and a.size:
+            xy, ts, votes, returns = cols
             votes = votes + self._seen_free(xy, (sx, sy, sth), a, r)
-            keep = votes < self.clear_votes
-            xy, ts, votes = xy[keep], ts[keep], votes[keep]
-        # new returns
+            need = np.minimum(returns, self.clear_votes) if self.votes_by_returns \
+                else self.clear_votes
+            cols = _take((xy, ts, votes, returns), votes < need)
+        n_old = cols[1].size
+        cols = _append(cols, t, self._new_returns(sx, sy, sth, a, r, store))
+        if cols[1].size:
+            cols = self._one_per_cell(cols, n_old)
+        self._xy, self._t, self._votes, self._returns = cols
+
+    def _columns(self) -> Columns:
+        """The stored points as (xy, time, votes, returns)."""
+        return self._xy, self._t, self._votes, self._returns
+
+    def _new_returns(self, sx: float, sy: float, sth: float, a: np.ndarray, r: np.ndarray,
+                     store: np.ndarray | None) -> np.ndarray:
+        """World points (k, 2) of this scan's returns that may be stored."""
         hit = np.isfinite(r) & (r <= self.max_range)
         if store is not None:
             mask = np.asarray(store, bool).reshape(-1)
@@ -174,23 +201,30 @@ class ObstacleMemory:
                 raise ConfigError("store", f"need one flag per range, got {mask.shape} for "
                                            f"{r.shape}")
             hit &= mask
-        if hit.any():
-            ang = sth + a[hit]
-            new = np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
-            xy = np.vstack((xy, new))
-            ts = np.concatenate((ts, np.full(new.shape[0], t)))
-            votes = np.concatenate((votes, np.zeros(new.shape[0], dtype=np.int64)))
-        # one point per cell, the newest (last) wins
-        if ts.size:
-            cells = np.floor(xy / self.cell).astype(np.int64)
-            _, idx = np.unique(cells[::-1], axis=0, return_index=True)
-            last = np.sort(ts.size - 1 - idx)
-            xy, ts, votes = xy[last], ts[last], votes[last]
-            if ts.size > self.max_points:
-                order = np.argsort(-ts, kind="stable")[: self.max_points]
-                order.sort()
-                xy, ts, votes = xy[order], ts[order], votes[order]
-        self._xy, self._t, self._votes = xy, ts, votes
+        ang = sth + a[hit]
+        return np.column_stack((sx + r[hit] * np.cos(ang), sy + r[hit] * np.sin(ang)))
+
+    def _one_per_cell(self, cols: Columns, n_old: int) -> Columns:
+        """One point per cell, the newest (last) wins, at most ``max_points`` (the newest).
+
+        The kept point's ``returns`` is the cell's old count plus one when this update
+        returned into the cell (several rays of one scan count once).
+        """
+        xy, ts, votes, returns = cols
+        cells = np.floor(xy / self.cell).astype(np.int64)
+        _, idx, inv = np.unique(cells[::-1], axis=0, return_index=True, return_inverse=True)
+        group = inv.reshape(-1)[::-1]
+        counts = np.zeros(idx.size, dtype=np.int64)
+        np.add.at(counts, group[:n_old], returns[:n_old])
+        fresh = np.zeros(idx.size, dtype=bool)
+        fresh[group[n_old:]] = True
+        last = np.sort(ts.size - 1 - idx)
+        cols = (xy[last], ts[last], votes[last], (counts + fresh)[group[last]])
+        if ts.size > self.max_points:
+            order = np.argsort(-cols[1], kind="stable")[: self.max_points]
+            order.sort()
+            cols = _take(cols, order)
+        return cols
 
     def forget_within(self, x: float, y: float, radius: float) -> None:
         """Forget the stored points within ``radius`` [m] of (x, y) [m] (world frame).
@@ -200,7 +234,7 @@ class ObstacleMemory:
         """
         if self._t.size:
             keep = np.hypot(self._xy[:, 0] - x, self._xy[:, 1] - y) >= radius
-            self._xy, self._t, self._votes = self._xy[keep], self._t[keep], self._votes[keep]
+            self._xy, self._t, self._votes, self._returns = _take(self._columns(), keep)
 
     def clearance_margin(self, along: np.ndarray) -> np.ndarray:
         """How far [m] beyond a stored point at range ``along`` [m] a ray must return to clear it.
@@ -244,6 +278,23 @@ class ObstacleMemory:
         if xy.shape[0] == 0:
             return np.zeros((0, 2))
         return to_frame(xy, frame_pose)
+
+
+def _take(cols: Columns, which: np.ndarray) -> Columns:
+    """The rows ``which`` (a mask or indices) of every column."""
+    xy, ts, votes, returns = cols
+    return xy[which], ts[which], votes[which], returns[which]
+
+
+def _append(cols: Columns, t: float, new: np.ndarray) -> Columns:
+    """``cols`` with the points ``new`` (k, 2) stored at time ``t``: no votes, one return."""
+    if not new.shape[0]:
+        return cols
+    xy, ts, votes, returns = cols
+    k = new.shape[0]
+    return (np.vstack((xy, new)), np.concatenate((ts, np.full(k, t))),
+            np.concatenate((votes, np.zeros(k, dtype=np.int64))),
+            np.concatenate((returns, np.ones(k, dtype=np.int64))))
 
 
 def _count(name: str, value: object) -> int:
