@@ -42,23 +42,31 @@ def _memory() -> ObstacleMemory:
     return mem
 
 
+def _two_long_readings(mem: ObstacleMemory, near: float, far: float) -> None:
+    """A return at ``near`` ahead, then two updates whose ray returns ``far`` (two votes)."""
+    mem.update(0.0, (0.0, 0.0, 0.0), np.array([0.0]), np.array([near]))
+    for t in (0.05, 0.10):
+        mem.update(t, (0.0, 0.0, 0.0), np.array([0.0]), np.array([far]))
+
+
 def test_noisy_long_reading_does_not_erase_a_wall_point() -> None:
-    """A wall point 8 cm ahead survives a ray returning 11 cm beyond it (about 1 sigma there)."""
+    """A wall point 8 cm ahead survives rays returning 11 cm beyond it (about 1 sigma there)."""
     mem = _memory()
-    mem.update(0.0, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.08]))
-    mem.update(0.05, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.19]))
+    _two_long_readings(mem, 0.08, 0.19)
     assert np.hypot(*(mem.world_points - [0.08, 0.0]).T).min() < 1e-12
     fixed = ObstacleMemory(**{**get_preset("cylinder").memory, "clear_sigmas": 0.0})
-    fixed.update(0.0, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.08]))
-    fixed.update(0.05, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.19]))
+    _two_long_readings(fixed, 0.08, 0.19)
     assert not (np.hypot(*(fixed.world_points - [0.08, 0.0]).T) < 1e-9).any()
 
 
 def test_free_space_still_clears_a_spurious_point() -> None:
-    """A short spurious reading in the open is erased by a ray returning far beyond it."""
+    """A short spurious reading in the open is erased by the presets' two votes of far rays."""
     mem = _memory()
+    assert mem.clear_votes == 2
     mem.update(0.0, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.10]))
     mem.update(0.05, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.45]))
+    assert (np.hypot(*(mem.world_points - [0.10, 0.0]).T) < 1e-9).any()  # one vote: kept
+    mem.update(0.10, (0.0, 0.0, 0.0), np.array([0.0]), np.array([0.45]))
     assert not (np.hypot(*(mem.world_points - [0.10, 0.0]).T) < 1e-9).any()
 
 
