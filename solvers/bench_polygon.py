@@ -2,6 +2,9 @@
 
     PYTHONPATH=. python solvers/bench_polygon.py --worlds 6,12 --method iwgp --guide map
     PYTHONPATH=. python solvers/bench_polygon.py --voxel 0 --footprint disc    # compare
+    PYTHONPATH=. python solvers/bench_polygon.py --worlds 271,176 --guide none \
+        --save-cycles /tmp/c.pkl --commands /tmp/ref.npz      # record once, keep the commands
+    PYTHONPATH=. python solvers/bench_polygon.py --load-cycles /tmp/c.pkl --check /tmp/ref.npz
 
 Runs BARN episodes of the ``barn-jackal-rect`` preset (grid back end), records every
 observation the controller is given (after the preset's stages: memory, scan-map guide
@@ -9,14 +12,25 @@ waypoint, and the 5 cm voxel decimation unless ``--voxel 0``), then replays them
 controller of the same settings, each cycle from the recorded previous command, and prints
 the median, p90, p99 and max of ``Controller.step`` [ms] and the number of points per cycle.
 ``--footprint disc`` replays on the circumscribed disc (the controller before the polygon).
+
+``--save-cycles`` / ``--load-cycles`` keep the recorded cycles (a pickle) so that two versions
+of the code replay the same cycles; ``--commands`` writes the replay's commands (v, omega, the
+status and the free distance of every cycle) and ``--check`` compares them bit for bit with
+such a file (exit status 1 and the first differing cycles if any differs). ``--profile N``
+prints the N functions of most own time (cProfile) of one more replay.
 Wall times depend on the machine's load: docs/performance.md gives the command and the load.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import json
 import os
+import pickle
+import pstats
+import sys
 import time
 from typing import Any
 
@@ -65,30 +79,78 @@ def record(world: int, method: str, guide: str, voxel: float, preset: str,
     return rec.cycles
 
 
-def replay(cycles: list[tuple[Observation, tuple[float, float]]], method: str, preset: str,
-           footprint: str, repeat: int) -> tuple[np.ndarray, np.ndarray]:
-    """Step wall and CPU times [s] of a fresh controller on the recorded cycles.
+Cycles = list[tuple[Observation, tuple[float, float]]]
 
-    Each the best of ``repeat`` replays (the process CPU time is what the loaded machine's
-    other processes change least).
-    """
+
+def replay_controller(method: str, preset: str, footprint: str) -> Any:
+    """A fresh controller of the preset's settings (``footprint``: polygon or disc)."""
     from mobo.control.controller import Controller
 
     pre = get_preset(preset)
     opts = {**pre.controller}
     opts["method_options"] = pre.method_options_for(method) or {}
     fp = barn.planning_footprint(None, pre) if footprint == "polygon" else None
-    ctrl = Controller(barn.jackal_spec(None, preset=pre), method, "grid",
+    return Controller(barn.jackal_spec(None, preset=pre), method, "grid",
                       behaviours=barn.behaviours(None, pre), footprint=fp, **opts)
+
+
+def replay(cycles: Cycles, method: str, preset: str, footprint: str,
+           repeat: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Step wall and CPU times [s] of a fresh controller on the recorded cycles, and commands.
+
+    Each time is the best of ``repeat`` replays (the process CPU time is what the loaded
+    machine's other processes change least); the commands (v, omega, status, free distance)
+    are those of the first replay.
+    """
+    ctrl = replay_controller(method, preset, footprint)
     wall, cpu = np.full(len(cycles), np.inf), np.full(len(cycles), np.inf)
-    for _ in range(repeat):
+    cmds: dict[str, list[Any]] = {"v": [], "omega": [], "status": [], "free": []}
+    for rep in range(repeat):
         for i, (obs, prev) in enumerate(cycles):
             ctrl.previous = prev
             t0, c0 = time.perf_counter(), time.process_time()
-            ctrl.step(obs)
+            cmd = ctrl.step(obs)
             c1, t1 = time.process_time(), time.perf_counter()
             wall[i], cpu[i] = min(wall[i], t1 - t0), min(cpu[i], c1 - c0)
-    return wall, cpu
+            if rep == 0:
+                for k, x in (("v", cmd.v), ("omega", cmd.omega), ("status", str(cmd.status)),
+                             ("free", cmd.diagnostics.get("free_distance", np.nan))):
+                    cmds[k].append(x)
+    return wall, cpu, {k: np.asarray(x) for k, x in cmds.items()}
+
+
+def check(cmds: dict[str, np.ndarray], path: str) -> int:
+    """Number of cycles whose command differs (bit for bit) from those saved in ``path``."""
+    ref = np.load(path)
+    if ref["v"].shape != cmds["v"].shape:
+        print(f"check: {cmds['v'].size} cycles against {ref['v'].size} in {path}")
+        return max(ref["v"].size, cmds["v"].size)
+    bad = np.zeros(cmds["v"].shape, bool)
+    for k in ("v", "omega", "free"):
+        a, b = np.asarray(cmds[k], float), np.asarray(ref[k], float)
+        bad |= a.view(np.int64) != b.view(np.int64)
+    bad |= cmds["status"] != ref["status"]
+    for i in np.flatnonzero(bad)[:10]:
+        print(f"check: cycle {i}: ({cmds['v'][i]!r}, {cmds['omega'][i]!r}, "
+              f"{cmds['status'][i]}) != saved ({ref['v'][i]!r}, {ref['omega'][i]!r}, "
+              f"{ref['status'][i]})")
+    return int(bad.sum())
+
+
+def profile(cycles: Cycles, method: str, preset: str, footprint: str, top: int) -> None:
+    """Print the ``top`` functions of most own time over one replay (after a warm one)."""
+    ctrl = replay_controller(method, preset, footprint)
+    pr = cProfile.Profile()
+    for rep in range(2):
+        if rep:
+            pr.enable()
+        for obs, prev in cycles:
+            ctrl.previous = prev
+            ctrl.step(obs)
+    pr.disable()
+    s = io.StringIO()
+    pstats.Stats(pr, stream=s).sort_stats("tottime").print_stats(top)
+    print(s.getvalue())
 
 
 def main() -> None:
@@ -103,11 +165,18 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--repeat", type=int, default=3, help="replays; the best time per cycle")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--save-cycles", default=None, help="pickle the recorded cycles here")
+    ap.add_argument("--load-cycles", default=None, help="replay these cycles (no recording)")
+    ap.add_argument("--commands", default=None, help="write the replay's commands (.npz)")
+    ap.add_argument("--check", default=None, help="compare the commands with this .npz")
+    ap.add_argument("--profile", type=int, default=0, help="cProfile: print this many rows")
     a = ap.parse_args()
-    cycles: list[tuple[Observation, tuple[float, float]]] = []
-    for w in (int(x) for x in a.worlds.split(",")):
-        cycles += record(w, a.method, a.guide, a.voxel, a.preset, a.time_limit)
-    wall, cpu = replay(cycles, a.method, a.preset, a.footprint, a.repeat)
+    cycles = load_or_record(a)
+    wall, cpu, cmds = replay(cycles, a.method, a.preset, a.footprint, a.repeat)
+    if a.commands:
+        np.savez(a.commands, **cmds)
+    if a.profile:
+        profile(cycles, a.method, a.preset, a.footprint, a.profile)
     npts = np.array([len(np.asarray(o.points).reshape(-1, 2)) for o, _ in cycles])
     out: dict[str, Any] = {"cycles": len(cycles)}
     for name, t in (("wall", 1e3 * wall), ("cpu", 1e3 * cpu)):
@@ -121,6 +190,24 @@ def main() -> None:
     if a.json:
         with open(a.json, "w") as f:
             json.dump(out, f, indent=1)
+    if a.check:
+        bad = check(cmds, a.check)
+        print(f"check: {bad} of {len(cycles)} commands differ from {a.check}")
+        sys.exit(1 if bad else 0)
+
+
+def load_or_record(a: argparse.Namespace) -> Cycles:
+    """The cycles of ``--load-cycles``, else those recorded (and saved if ``--save-cycles``)."""
+    if a.load_cycles:
+        with open(a.load_cycles, "rb") as f:
+            return list(pickle.load(f))
+    cycles: Cycles = []
+    for w in (int(x) for x in a.worlds.split(",")):
+        cycles += record(w, a.method, a.guide, a.voxel, a.preset, a.time_limit)
+    if a.save_cycles:
+        with open(a.save_cycles, "wb") as f:
+            pickle.dump(cycles, f)
+    return cycles
 
 
 if __name__ == "__main__":

@@ -220,9 +220,22 @@ static double turn_of(double y, double x) {
 /* Rotation [rad] in [0, 2 pi] of the point q (relative to c) about c until it meets an edge;
    the point turns clockwise for sign > 0 (a left turn of the robot). The contacts are
    compared by their pseudo-angle and only the first is converted (atan2 once); a contact just
-   short of a full turn (within 1e-11 rad, where numpy rounds to 0) is converted at once. */
-static double rotation(long E, const edge *g, double qx, double qy, double sign) {
+   short of a full turn (within 1e-11 rad, where numpy rounds to 0) is converted at once.
+   Per edge, of the circle's two crossings of the edge's line only the one where a point
+   turning with sign enters the polygon's side (h . e < 0 for sign > 0, the root -qb - sqrt)
+   can be a first contact (a point outside the polygon meets its boundary first where it
+   enters it); the other is also evaluated where rounding could make it the first: near
+   tangency (a small root), at an end of the edge (t within 1e-9 of 0 or 1) or with q on the
+   edge's line (within 1e-9 relative), so the first contact is the one numpy finds.
+   A first contact whose pseudo-angle exceeds limit is not converted: 2 pi is returned (the
+   caller passes the pseudo-angle beyond which a contact cannot change its minimum; 5: none).
+   *pa receives the first contact's pseudo-angle (5 when there is none or it was not
+   converted, -1 for the contact at once). */
+static double rotation(long E, const edge *g, double qx, double qy, double sign,
+                       double limit, double *pa) {
     double rho2 = qx * qx + qy * qy, best = 5.0, by = 0.0, bx = 0.0;
+    int enter = sign > 0.0 ? 0 : 1;  /* the root where a turning point enters the edge's side */
+    *pa = 5.0;
     for (long e = 0; e < E; ++e) {
         const edge *h = &g[e];
         if (rho2 > h->hi2 || rho2 < h->lo2) continue;
@@ -230,20 +243,62 @@ static double rotation(long E, const edge *g, double qx, double qy, double sign)
         double disc = h->qb * h->qb - 4.0 * h->qa * qc;
         if (!(disc >= 0.0)) continue;
         double root = sqrt(disc);
+        double cl = h->ex * (qy - h->acy) - h->ey * (qx - h->acx);  /* q off the edge's line */
+        int both = root <= 1e-6 * (h->qa + fabs(h->qb)) || cl * cl <= 1e-18 * h->qa * (1.0 + rho2);
         for (int r = 0; r < 2; ++r) {
             double t = (r == 0 ? (-h->qb - root) : (-h->qb + root)) / (2.0 * h->qa);
             if (!(t >= 0.0 && t <= 1.0)) continue;
+            if (r != enter && !both && t > 1e-9 && t < 1.0 - 1e-9) continue;
             double hx = h->acx + t * h->ex, hy = h->acy + t * h->ey;
             double cr = qx * hy - qy * hx, dt = qx * hx + qy * hy;
             double y = sign > 0.0 ? -cr : cr;
             if (y < 0.0 && dt > 0.0 && -y <= 1e-11 * dt) {
-                if (turn_of(y, dt) == 0.0) return 0.0;
+                if (turn_of(y, dt) == 0.0) { *pa = -1.0; return 0.0; }
             }
-            double pa = pseudo_angle(y, dt);
-            if (pa < best) { best = pa; by = y; bx = dt; }
+            double p = pseudo_angle(y, dt);
+            if (p < best) { best = p; by = y; bx = dt; }
         }
     }
-    return best > 4.0 ? TWO_PI : turn_of(by, bx);
+    if (best > 4.0 || best > limit) return TWO_PI;
+    *pa = best;
+    return turn_of(by, bx);
+}
+
+/* The pseudo-angle a contact must not exceed to shorten a minimum turn of ang [rad]: that of
+   ang plus a guard band of 1e-9 rad (a pseudo-angle grows by at least half a radian per
+   radian, so the band covers the rounding of both); 5 (no bound) when ang + 1e-9 >= 2 pi. */
+static double pseudo_limit(double ang) {
+    if (!(ang + 1e-9 < TWO_PI)) return 5.0;
+    return pseudo_angle(sin(ang + 1e-9), cos(ang + 1e-9)) + 1e-9;
+}
+
+/* The angular sector of the polygon seen from c, for points turning with sign (clockwise for
+   sign > 0): *ux, *uy the leading vertex U (relative to c; the first direction of the sector
+   a turning point meets) and *p_in the pseudo-angle of the turn from the trailing vertex W to
+   U, less a guard band: a point whose turn to U is above *p_in lies inside the sector. Every
+   point of the polygon is seen within the sector, so a point's first contact needs at least
+   its turn to U when that is below *p_in. Returns 0 (no sector) when c is not outside the
+   polygon (lo2 = 0). g is the polygon about c (edges_about). */
+static int sector_about(long E, const edge *g, double sign, double lo2, double *ux,
+                        double *uy, double *p_in) {
+    if (!(lo2 > 0.0)) return 0;
+    long u = -1, w = -1;
+    for (long i = 0; i < E; ++i) {
+        int lead = 1, trail = 1;
+        for (long j = 0; j < E; ++j) {
+            double cr = g[i].acx * g[j].acy - g[i].acy * g[j].acx;  /* > 0: j ccw of i */
+            if (sign * cr > 0.0) lead = 0;
+            if (sign * cr < 0.0) trail = 0;
+        }
+        if (lead && u < 0) u = i;
+        if (trail && w < 0) w = i;
+    }
+    if (u < 0 || w < 0) return 0;
+    *ux = g[u].acx; *uy = g[u].acy;
+    double cr = g[w].acx * g[u].acy - g[w].acy * g[u].acx;
+    double dt = g[w].acx * g[u].acx + g[w].acy * g[u].acy;
+    *p_in = pseudo_angle(sign > 0.0 ? -cr : cr, dt) - 1e-9;
+    return 1;
 }
 
 /* Travel [m] along +x before (x, y) meets an edge; INFINITY if never. */
@@ -266,6 +321,42 @@ static double straight(long E, const double *a, double x, double y) {
 static int by_bound(const void *p, const void *q) {
     double x = ((const double *)p)[0], y = ((const double *)q)[0];
     return (x > y) - (x < y);
+}
+
+/* The path length [m] along the arc of curvature 1 / cy (|k| = ak, sign its sign) before the
+   polygon (g: its edges about the centre (0, cy), lo2 and hi2 its annulus, guarded) touches
+   one of the n points s (rows (|P| - R, x, y) by increasing bound), capped at L. Points are
+   visited by their bound |P| - R (none can be touched earlier) while it is below the smallest
+   distance found and below |cy| + hi - R (beyond, the point's circle about the centre lies
+   outside the annulus). A point is skipped, exactly, when its circle misses the annulus or
+   when its turn to the polygon's angular sector (sector_about) exceeds the smallest contact
+   turn found (pseudo-angles, guarded); a contact is converted to an angle only when it can
+   shorten that turn (rotation's limit). So the minimum is that of every point. */
+static double arc_min(long n, const double *s, long E, const edge *g, double cy, double ak,
+                      double sign, double lo2, double hi2, double R, double L) {
+    double d = L, ux = 0.0, uy = 0.0, p_in = 0.0;
+    double reach = (fabs(cy) + sqrt(hi2) - R) * (1.0 + 1e-9) + 1e-9;
+    int cone = sector_about(E, g, sign, lo2, &ux, &uy, &p_in);
+    double limit = pseudo_limit(d * ak);
+    for (long m = 0; m < n && s[3 * m] < d && s[3 * m] < reach; ++m) {
+        double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
+        double rho2 = qx * qx + qy * qy;
+        if (rho2 > hi2 || rho2 < lo2) continue;
+        if (cone) {
+            double cr = qx * uy - qy * ux, dt = qx * ux + qy * uy;
+            double gap = pseudo_angle(sign > 0.0 ? -cr : cr, dt);
+            if (gap > limit && gap < p_in) continue;
+        }
+        double pa, ang = rotation(E, g, qx, qy, sign, limit, &pa);
+        if (ang < TWO_PI) {
+            double e = ang / ak;
+            if (e < d) {
+                d = e;
+                limit = pa < 0.0 ? -1.0 : pa + 1e-9;
+            }
+        }
+    }
+    return d;
 }
 
 /* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
@@ -314,18 +405,7 @@ int mobo_polygon_distance(long K, const double *v, const double *w, long M, cons
         edges_about(E, a, 0.0, cy, g, &lo2, &hi2);
         hi2 *= 1.0 + 1e-9;
         lo2 *= 1.0 - 1e-9;
-        double d = L;
-        for (long m = 0; m < n && s[3 * m] < d; ++m) {
-            double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
-            double rho2 = qx * qx + qy * qy;
-            if (rho2 > hi2 || rho2 < lo2) continue;
-            double ang = rotation(E, g, qx, qy, sign);
-            if (ang < TWO_PI) {
-                double e = ang / ak;
-                if (e < d) d = e;
-            }
-        }
-        out[i] = d;
+        out[i] = arc_min(n, s, E, g, cy, ak, sign, lo2, hi2, R, L);
     }
     free(s); free(g);
     return 0;
@@ -343,7 +423,7 @@ int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double
         double qx = pts[2 * m], qy = pts[2 * m + 1];
         double rho2 = qx * qx + qy * qy;
         if (rho2 > hi2 * (1.0 + 1e-9)) continue;
-        double ang = rotation(E, g, qx, qy, sign);
+        double pa, ang = rotation(E, g, qx, qy, sign, 5.0, &pa);
         if (ang < best) best = ang;
     }
     out[0] = best;
