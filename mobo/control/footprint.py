@@ -149,6 +149,10 @@ class Polygon(Footprint):
     _r: float = field(init=False, repr=False, compare=False)
     _e: FloatArray = field(init=False, repr=False, compare=False)
     _mirror: Polygon | None = field(init=False, repr=False, compare=False, default=None)
+    _turns: tuple[bytes, dict[float, float]] = field(init=False, repr=False, compare=False,
+                                                     default=(b"", {}))
+    _rows: tuple[bytes, FloatArray | None] = field(init=False, repr=False, compare=False,
+                                                   default=(b"", None))
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -166,7 +170,7 @@ class Polygon(Footprint):
         object.__setattr__(self, "_r", float(np.max(np.hypot(v[:, 0], v[:, 1]))))
         object.__setattr__(self, "_e", np.roll(v, -1, axis=0) - v)
         object.__setattr__(self, "vertices", tuple(map(tuple, v.tolist())))
-        if not bool(self.contains(np.zeros((1, 2)))[0]):
+        if not bool(self.contains_numpy(np.zeros((1, 2)))[0]):
             raise ConfigError("footprint.vertices", "must contain the reference point (0, 0)")
 
     @classmethod
@@ -198,14 +202,24 @@ class Polygon(Footprint):
         return self._mirror
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
-        """Points inside or on the outline (every edge's cross product >= 0)."""
+        """Points inside or on the outline (every edge's cross product >= 0).
+
+        The native kernel (:func:`mobo.control.native.polygon_inside`) when it is available,
+        else :meth:`contains_numpy`: the same cross products and tolerance.
+        """
+        p = _points(points)
+        fast = native.polygon_inside(p, self._v) if p.shape[0] else None
+        return fast if fast is not None else self.contains_numpy(p)
+
+    def contains_numpy(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """:meth:`contains` in numpy (the reference of the C kernel)."""
         p = _points(points)
         a, e = self._v, self._e
         near = np.einsum("ij,ij->i", p, p) <= (self._r + 1e-9) ** 2
         if not near.all():  # beyond the circumscribed disc: outside (cheap first test)
             out = np.zeros(p.shape[0], bool)
             if near.any():
-                out[near] = self.contains(p[near])
+                out[near] = self.contains_numpy(p[near])
             return out
         cross = (e[None, :, 0] * (p[:, None, 1] - a[None, :, 1])
                  - e[None, :, 1] * (p[:, None, 0] - a[None, :, 0]))
@@ -277,7 +291,7 @@ class Polygon(Footprint):
                      max_range: float) -> FloatArray:
         """Exact sweep of the convex outline along each arc (see the module docstring).
 
-        Evaluated by the native C kernel (:func:`mobo.control.native.polygon_distance`) when
+        Evaluated by the native C kernel (:func:`mobo.control.native.polygon_sweep`) when
         it is available, else in numpy (:meth:`arc_distance_numpy`); they agree to rounding.
         Backward rows (v < 0) are the mirrored outline's forward sweep (:attr:`mirrored`).
         """
@@ -290,11 +304,28 @@ class Polygon(Footprint):
         back = vv < 0
         if back.any():
             return self._both_ways(vv, ww, pts, max_range, back, numpy=False).reshape(shape)
-        out = native.polygon_distance(vv, ww, pts, self._v, self.circumradius, max_range)
-        if out is None:
+        rows = self._sweep_rows(pts)
+        if rows is None:
             return self.arc_distance_numpy(v_a, w_a, pts, max_range)
+        out = native.polygon_sweep(vv, ww, rows, self._v, self.circumradius, max_range)
         self._spins(out, vv, ww, pts, max_range)
         return out.reshape(shape)
+
+    def _sweep_rows(self, pts: FloatArray) -> FloatArray | None:
+        """The points as the C sweep takes them (:func:`mobo.control.native.polygon_prepare`).
+
+        The last point set's rows are kept: a control cycle sweeps the same points several
+        times (the coarse grid, the back end's grid, the polish, the safety filter).
+        ``None`` when the kernel is unavailable.
+        """
+        if not native.enabled():
+            return None
+        key = pts.shape[0].to_bytes(8, "little") + pts.tobytes()
+        known, rows = self._rows
+        if known != key or rows is None:
+            rows = native.polygon_prepare(pts, self._v, self.circumradius)
+            object.__setattr__(self, "_rows", (key, rows))
+        return rows
 
     def _both_ways(self, vv: FloatArray, ww: FloatArray, pts: FloatArray, max_range: float,
                    back: NDArray[np.bool_], numpy: bool) -> FloatArray:
@@ -330,7 +361,7 @@ class Polygon(Footprint):
         back = vv < 0
         if back.any():
             return self._both_ways(vv, ww, pts, max_range, back, numpy=True).reshape(shape)
-        if bool(self.contains(pts).any()):
+        if bool(self.contains_numpy(pts).any()):
             return np.zeros(shape)
         with np.errstate(divide="ignore", invalid="ignore"):
             kappa = np.where(vv > 0, ww / np.where(vv > 0, vv, 1.0), 0.0)
@@ -348,23 +379,38 @@ class Polygon(Footprint):
         return out.reshape(shape)
 
     def turn_angle(self, direction: float, points: ArrayLike) -> float:
-        """Exact rotation [rad] about the reference point before the outline meets a point."""
+        """Exact rotation [rad] about the reference point before the outline meets a point.
+
+        The native kernel (:func:`mobo.control.native.polygon_turn`) when it is available,
+        else :meth:`turn_angle_numpy`. The last point set's two answers (one per sense) are
+        kept: a control cycle asks for them several times (its spinning candidates, the
+        safety filter's turn in place) with the same points.
+        """
         pts = _points(points)
         if pts.shape[0] == 0 or direction == 0:
             return TWO_PI
-        if bool(self.contains(pts).any()):
-            return 0.0
-        fast = native.polygon_turn(pts, self._v, direction)
-        if fast is not None:
-            return fast
-        return self.turn_angle_numpy(direction, pts)
+        sense = math.copysign(1.0, direction)
+        if not native.enabled():
+            return self.turn_angle_numpy(sense, pts)
+        key = pts.shape[0].to_bytes(8, "little") + pts.tobytes()
+        known, angles = self._turns
+        if known != key:
+            angles = {}
+            object.__setattr__(self, "_turns", (key, angles))
+        angle = angles.get(sense)
+        if angle is None:
+            fast = native.polygon_turn(pts, self._v, sense)
+            if fast is None:
+                return self.turn_angle_numpy(sense, pts)
+            angle = angles[sense] = fast
+        return angle
 
     def turn_angle_numpy(self, direction: float, points: ArrayLike) -> float:
         """:meth:`turn_angle` in numpy (the reference of the C kernel)."""
         pts = _points(points)
         if pts.shape[0] == 0 or direction == 0:
             return TWO_PI
-        if bool(self.contains(pts).any()):
+        if bool(self.contains_numpy(pts).any()):
             return 0.0
         ang = self._rotation_to_contact(np.zeros((1, 2)), np.array([math.copysign(1.0,
                                                                                    direction)]),

@@ -24,8 +24,12 @@ implementation is used: results agree to rounding, speed differs.
 The convex polygon's sweep (:meth:`mobo.control.footprint.Polygon.arc_distance`, the Jackal's
 rectangle) has its own kernels, :func:`polygon_distance` and :func:`polygon_turn`: the same
 expressions as the numpy code, with the disc kernel's nearest-first early exit (bounded by
-the polygon's circumradius) and an exact annulus test that skips points whose circle about
-the arc's centre misses the polygon; agreement with numpy is tested (<= 1e-12 m).
+the polygon's circumradius) and exact tests that skip points which cannot shorten the
+distance (their circle about the arc's centre misses the polygon, or their turn to the
+polygon's angular sector exceeds the smallest contact turn found, ``arc_min`` in the C
+source); agreement with numpy is tested (<= 1e-12 m), and the distances are bit-identical to
+those of the kernel before these tests (``solvers/bench_polygon.py --check``,
+docs/performance.md). :func:`polygon_inside` is ``Polygon.contains`` in C.
 
 A further kernel, :func:`dijkstra`, is the cost-to-go field of :class:`mobo.sim.guide.CostToGo`
 (Dijkstra's algorithm on an 8-connected grid), built the same way into its own library.
@@ -359,33 +363,31 @@ static double arc_min(long n, const double *s, long E, const edge *g, double cy,
     return d;
 }
 
-/* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
-   polygon touches one of the M points (row-major (M, 2)), capped at L; rows with v <= 0 get L
-   (the caller handles turning in place). Returns 1 (and out = 0) when a point is inside the
-   polygon, 0 otherwise, -1 out of memory. R is the polygon's circumradius: a point P cannot
-   be touched before s = |P| - R, so points are visited by that bound and the scan stops once
-   it reaches the smallest distance found; a point whose circle about the arc's centre misses
-   the annulus holding the polygon (a relative 1e-9 guard band) is skipped. */
-int mobo_polygon_distance(long K, const double *v, const double *w, long M, const double *pts,
-                          long E, const double *a, double R, double L, double *out) {
+/* The M points (row-major (M, 2)) as rows (|P| - R, x, y) by increasing bound into s (3 M):
+   R is the polygon's circumradius, so a point P cannot be touched before the reference point
+   has travelled |P| - R. Returns M, or -1 when a point is inside the polygon. */
+long mobo_polygon_prepare(long M, const double *pts, long E, const double *a, double R,
+                          double *s) {
     for (long m = 0; m < M; ++m) {
-        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) {
-            for (long i = 0; i < K; ++i) out[i] = 0.0;
-            return 1;
-        }
+        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) return -1;
     }
-    double *s = (double *)malloc(sizeof(double) * 3 * (M > 0 ? M : 1));
-    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
-    if (s == NULL || g == NULL) { free(s); free(g); return -1; }
-    long n = 0;
     for (long m = 0; m < M; ++m) {
         double x = pts[2 * m], y = pts[2 * m + 1];
-        double b = sqrt(x * x + y * y) - R;
-        if (b >= L) continue;
-        s[3 * n] = b; s[3 * n + 1] = x; s[3 * n + 2] = y;
-        ++n;
+        s[3 * m] = sqrt(x * x + y * y) - R; s[3 * m + 1] = x; s[3 * m + 2] = y;
     }
-    qsort(s, (size_t)n, 3 * sizeof(double), by_bound);
+    qsort(s, (size_t)M, 3 * sizeof(double), by_bound);
+    return M;
+}
+
+/* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
+   polygon touches one of the n points s (mobo_polygon_prepare's rows: none inside), capped
+   at L; rows with v <= 0 get L (the caller handles turning in place). Points are visited by
+   their bound and the scan stops once it reaches the smallest distance found (arc_min; the
+   straight distance likewise). Returns 0, or -1 out of memory. */
+int mobo_polygon_sweep(long K, const double *v, const double *w, long n, const double *s,
+                       long E, const double *a, double R, double L, double *out) {
+    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
+    if (g == NULL) return -1;
     double line = -1.0;  /* the straight distance, computed once */
     for (long i = 0; i < K; ++i) {
         if (!(v[i] > 0.0)) { out[i] = L; continue; }
@@ -393,7 +395,7 @@ int mobo_polygon_distance(long K, const double *v, const double *w, long M, cons
         if (fabs(k) < STRAIGHT_KAPPA) {
             if (line < 0.0) {
                 line = L;
-                for (long m = 0; m < n; ++m) {
+                for (long m = 0; m < n && s[3 * m] < line; ++m) {
                     double d = straight(E, a, s[3 * m + 1], s[3 * m + 2]);
                     if (d < line) line = d;
                 }
@@ -407,14 +409,34 @@ int mobo_polygon_distance(long K, const double *v, const double *w, long M, cons
         lo2 *= 1.0 - 1e-9;
         out[i] = arc_min(n, s, E, g, cy, ak, sign, lo2, hi2, R, L);
     }
-    free(s); free(g);
+    free(g);
     return 0;
 }
 
+/* mobo_polygon_prepare then mobo_polygon_sweep: returns 1 (and out = 0) when a point is
+   inside the polygon, 0 otherwise, -1 out of memory. */
+int mobo_polygon_distance(long K, const double *v, const double *w, long M, const double *pts,
+                          long E, const double *a, double R, double L, double *out) {
+    double *s = (double *)malloc(sizeof(double) * 3 * (M > 0 ? M : 1));
+    if (s == NULL) return -1;
+    if (mobo_polygon_prepare(M, pts, E, a, R, s) < 0) {
+        for (long i = 0; i < K; ++i) out[i] = 0.0;
+        free(s);
+        return 1;
+    }
+    int r = mobo_polygon_sweep(K, v, w, M, s, E, a, R, L, out);
+    free(s);
+    return r;
+}
+
 /* The rotation [rad] in place (sign of direction) before the polygon meets a point (2 pi if
-   none); out[0] receives it. Returns -1 out of memory, else 0. */
+   none); out[0] receives it. Returns 1 (and out = 0) when a point is inside the polygon, -1
+   out of memory, else 0. */
 int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double direction,
                       double *out) {
+    for (long m = 0; m < M; ++m) {
+        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) { out[0] = 0.0; return 1; }
+    }
     edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
     if (g == NULL) return -1;
     double lo2, hi2, best = TWO_PI, sign = direction > 0.0 ? 1.0 : -1.0;
@@ -429,6 +451,14 @@ int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double
     out[0] = best;
     free(g);
     return 0;
+}
+
+/* inside[m] = 1 when point m (row-major (M, 2)) lies inside or on the polygon (the cross
+   products of Polygon.contains, the same tolerance), else 0. */
+void mobo_polygon_inside(long M, const double *pts, long E, const double *a,
+                         unsigned char *inside) {
+    for (long m = 0; m < M; ++m) inside[m] = (unsigned char)polygon_contains(E, a, pts[2 * m],
+                                                                           pts[2 * m + 1]);
 }
 """
 
@@ -719,31 +749,51 @@ def arc_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, radius: floa
     return out
 
 
-def polygon_kernels() -> tuple[Any, Any] | None:
-    """The compiled ``mobo_polygon_distance`` and ``mobo_polygon_turn``, or ``None``.
+#: The polygon kernels: Python name -> (C symbol, argument types).
+_POLYGON_FNS: dict[str, tuple[str, list[Any]]] = {
+    "distance": ("mobo_polygon_distance", [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
+                                           ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                           ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                           ctypes.c_void_p]),
+    "prepare": ("mobo_polygon_prepare", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                         ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]),
+    "sweep": ("mobo_polygon_sweep", [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
+                                     ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                     ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                     ctypes.c_void_p]),
+    "turn": ("mobo_polygon_turn", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                   ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]),
+    "inside": ("mobo_polygon_inside", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                       ctypes.c_void_p, ctypes.c_void_p]),
+}
+
+
+def polygon_kernels() -> dict[str, Any] | None:
+    """The compiled polygon functions by name (:data:`_POLYGON_FNS`), or ``None``.
 
     Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
     build is remembered (``_state["polygon_error"]``).
     """
-    pair = _state.get("polygon_pair")
-    if pair is not None and enabled():
-        return pair
-    p, lg, dbl = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
-    dist = _kernel("polygon", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_distance",
-                   [lg, p, p, lg, p, lg, p, dbl, dbl, p])
-    if dist is None:
-        return None
-    turn = _kernel("polygon_turn", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_turn",
-                   [lg, p, lg, p, dbl, p])
-    if turn is None:
-        return None
-    _state["polygon_pair"] = (dist, turn)
-    return dist, turn
+    fns = _state.get("polygon_fns")
+    if fns is not None and enabled():
+        return fns
+    out = {}
+    for name, (symbol, argtypes) in _POLYGON_FNS.items():
+        key = "polygon" if name == "distance" else f"polygon_{name}"
+        fn = _kernel(key, POLYGON_SOURCE, "mobo_polygon", symbol, argtypes)
+        if fn is None:
+            return None
+        out[name] = fn
+    out["prepare"].restype = ctypes.c_long
+    _state["polygon_fns"] = out
+    return out
 
 
 def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices: np.ndarray,
                      circumradius: float, max_range: float) -> np.ndarray | None:
     """Native sweep of a convex polygon along arcs (``Polygon.arc_distance``).
+
+    :func:`polygon_prepare` then :func:`polygon_sweep`.
 
     Args:
         v: flat speeds (K,) [m/s].
@@ -758,25 +808,67 @@ def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices
         polygon), or ``None`` when the kernel is unavailable.
 
     """
+    rows = polygon_prepare(pts, vertices, circumradius)
+    if rows is None:
+        return None
+    return polygon_sweep(v, omega, rows, vertices, circumradius, max_range)
+
+
+def polygon_prepare(pts: np.ndarray, vertices: np.ndarray,
+                    circumradius: float) -> np.ndarray | None:
+    """The points as the sweep takes them: rows (|P| - R, x, y) by increasing bound.
+
+    Args:
+        pts: obstacle points (M, 2) [m].
+        vertices: the polygon (E, 2) [m], counter-clockwise.
+        circumradius: its largest vertex distance R from the origin [m].
+
+    Returns:
+        (M, 3) rows, or an array of shape (1, 0) when a point is inside the polygon (every
+        distance is then 0); ``None`` when the kernel is unavailable.
+
+    """
     fns = polygon_kernels()
     if fns is None:
         return None
-    v = np.ascontiguousarray(v, dtype=np.float64)
-    omega = np.ascontiguousarray(omega, dtype=np.float64)
     pts = np.ascontiguousarray(pts, dtype=np.float64)
     a = np.ascontiguousarray(vertices, dtype=np.float64)
+    rows = np.empty((pts.shape[0], 3))
+    if fns["prepare"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data,
+                      float(circumradius), rows.ctypes.data) < 0:
+        return np.empty((1, 0))
+    return rows
+
+
+def polygon_sweep(v: np.ndarray, omega: np.ndarray, rows: np.ndarray, vertices: np.ndarray,
+                  circumradius: float, max_range: float) -> np.ndarray:
+    """Native sweep along arcs through :func:`polygon_prepare`'s rows (see there).
+
+    Returns:
+        (K,) distances [m] (rows with v <= 0: ``max_range``; all 0 when a point is inside).
+
+    Raises:
+        MemoryError: the kernel could not allocate its scratch.
+
+    """
+    fns = polygon_kernels()
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    if rows.shape[1] == 0 or fns is None:
+        return np.zeros(v.shape[0])
+    omega = np.ascontiguousarray(omega, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
     out = np.empty(v.shape[0])
-    if fns[0](v.shape[0], v.ctypes.data, omega.ctypes.data, pts.shape[0], pts.ctypes.data,
-              a.shape[0], a.ctypes.data, float(circumradius), float(max_range),
-              out.ctypes.data) < 0:
-        raise MemoryError("mobo_polygon_distance: out of memory")
+    if fns["sweep"](v.shape[0], v.ctypes.data, omega.ctypes.data, rows.shape[0],
+                    rows.ctypes.data, a.shape[0], a.ctypes.data, float(circumradius),
+                    float(max_range), out.ctypes.data) < 0:
+        raise MemoryError("mobo_polygon_sweep: out of memory")
     return out
 
 
 def polygon_turn(pts: np.ndarray, vertices: np.ndarray, direction: float) -> float | None:
     """Native rotation [rad] in place before the polygon meets a point (``2 pi``: none).
 
-    ``None`` when the kernel is unavailable. The caller handles points inside the polygon.
+    0 when a point is inside (or on) the polygon; ``None`` when the kernel is unavailable.
     """
     fns = polygon_kernels()
     if fns is None:
@@ -784,10 +876,25 @@ def polygon_turn(pts: np.ndarray, vertices: np.ndarray, direction: float) -> flo
     pts = np.ascontiguousarray(pts, dtype=np.float64)
     a = np.ascontiguousarray(vertices, dtype=np.float64)
     out = np.empty(1)
-    if fns[1](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, float(direction),
-              out.ctypes.data) != 0:
+    if fns["turn"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, float(direction),
+              out.ctypes.data) < 0:
         raise MemoryError("mobo_polygon_turn: out of memory")
     return float(out[0])
+
+
+def polygon_inside(pts: np.ndarray, vertices: np.ndarray) -> np.ndarray | None:
+    """Which points (M, 2) [m] lie inside or on the polygon (``Polygon.contains``), or ``None``.
+
+    ``None`` when the kernel is unavailable.
+    """
+    fns = polygon_kernels()
+    if fns is None:
+        return None
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
+    out = np.empty(pts.shape[0], np.uint8)
+    fns["inside"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, out.ctypes.data)
+    return out.view(np.bool_)
 
 
 def dijkstra_kernel() -> Any:
