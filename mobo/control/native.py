@@ -211,6 +211,14 @@ static double pseudo_angle(double y, double x) {
     return y >= 0.0 ? 1.0 - p : 3.0 + p;
 }
 
+/* Whether the pseudo-angle of (y, x) exceeds P, without the division (rounding aside,
+   pseudo_angle(y, x) > P; the callers' guard bands cover the difference). */
+static int above(double y, double x, double P) {
+    double n = fabs(x) + fabs(y);
+    if (y >= 0.0) return P < 2.0 && x < (1.0 - P) * n;
+    return P < 2.0 || x > (P - 3.0) * n;
+}
+
 /* The rotation angle [rad] in [0, 2 pi) of (y, x), as numpy's atan2 and mod: an angle within
    1e-12 of 2 pi is 0 (touching now). */
 static double turn_of(double y, double x) {
@@ -259,6 +267,7 @@ static double rotation(long E, const edge *g, double qx, double qy, double sign,
             if (y < 0.0 && dt > 0.0 && -y <= 1e-11 * dt) {
                 if (turn_of(y, dt) == 0.0) { *pa = -1.0; return 0.0; }
             }
+            if (above(y, dt, limit)) continue;  /* beyond the limit: not the answer */
             double p = pseudo_angle(y, dt);
             if (p < best) { best = p; by = y; bx = dt; }
         }
@@ -335,31 +344,39 @@ static int by_bound(const void *p, const void *q) {
    outside the annulus). A point is skipped, exactly, when its circle misses the annulus or
    when its turn to the polygon's angular sector (sector_about) exceeds the smallest contact
    turn found (pseudo-angles, guarded); a contact is converted to an angle only when it can
-   shorten that turn (rotation's limit). So the minimum is that of every point. */
+   shorten that turn (rotation's limit). So the minimum is that of every point, whatever the
+   order: the point *hint (the one that bound the previous arc of the batch, a neighbour in
+   the window) is swept first, so that the bound starts near the minimum; *hint receives the
+   point that bound this arc. */
 static double arc_min(long n, const double *s, long E, const edge *g, double cy, double ak,
-                      double sign, double lo2, double hi2, double R, double L) {
+                      double sign, double lo2, double hi2, double R, double L, long *hint) {
     double d = L, ux = 0.0, uy = 0.0, p_in = 0.0;
     double reach = (fabs(cy) + sqrt(hi2) - R) * (1.0 + 1e-9) + 1e-9;
     int cone = sector_about(E, g, sign, lo2, &ux, &uy, &p_in);
     double limit = pseudo_limit(d * ak);
-    for (long m = 0; m < n && s[3 * m] < d && s[3 * m] < reach; ++m) {
+    long first = *hint >= 0 && *hint < n ? *hint : -1, best = -1;
+    for (long j = first < 0 ? 0 : -1; j < n; ++j) {
+        long m = j < 0 ? first : j;
+        if (j >= 0 && !(s[3 * m] < d && s[3 * m] < reach)) break;
+        if (m == first && j >= 0) continue;
         double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
         double rho2 = qx * qx + qy * qy;
         if (rho2 > hi2 || rho2 < lo2) continue;
         if (cone) {
-            double cr = qx * uy - qy * ux, dt = qx * ux + qy * uy;
-            double gap = pseudo_angle(sign > 0.0 ? -cr : cr, dt);
-            if (gap > limit && gap < p_in) continue;
+            double cr = qx * uy - qy * ux, dt = qx * ux + qy * uy, gy = sign > 0.0 ? -cr : cr;
+            if (above(gy, dt, limit) && !above(gy, dt, p_in)) continue;
         }
         double pa, ang = rotation(E, g, qx, qy, sign, limit, &pa);
         if (ang < TWO_PI) {
             double e = ang / ak;
             if (e < d) {
                 d = e;
+                best = m;
                 limit = pa < 0.0 ? -1.0 : pa + 1e-9;
             }
         }
     }
+    if (best >= 0) *hint = best;
     return d;
 }
 
@@ -389,6 +406,7 @@ int mobo_polygon_sweep(long K, const double *v, const double *w, long n, const d
     edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
     if (g == NULL) return -1;
     double line = -1.0;  /* the straight distance, computed once */
+    long hint = -1;  /* the point that bound the last arc: swept first */
     for (long i = 0; i < K; ++i) {
         if (!(v[i] > 0.0)) { out[i] = L; continue; }
         double k = w[i] / v[i];
@@ -407,7 +425,7 @@ int mobo_polygon_sweep(long K, const double *v, const double *w, long n, const d
         edges_about(E, a, 0.0, cy, g, &lo2, &hi2);
         hi2 *= 1.0 + 1e-9;
         lo2 *= 1.0 - 1e-9;
-        out[i] = arc_min(n, s, E, g, cy, ak, sign, lo2, hi2, R, L);
+        out[i] = arc_min(n, s, E, g, cy, ak, sign, lo2, hi2, R, L, &hint);
     }
     free(g);
     return 0;
