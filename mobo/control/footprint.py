@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,10 +150,8 @@ class Polygon(Footprint):
     _r: float = field(init=False, repr=False, compare=False)
     _e: FloatArray = field(init=False, repr=False, compare=False)
     _mirror: Polygon | None = field(init=False, repr=False, compare=False, default=None)
-    _turns: tuple[bytes, dict[float, float]] = field(init=False, repr=False, compare=False,
-                                                     default=(b"", {}))
-    _rows: tuple[bytes, FloatArray | None] = field(init=False, repr=False, compare=False,
-                                                   default=(b"", None))
+    _memo: tuple[bytes, dict[Any, Any]] = field(init=False, repr=False, compare=False,
+                                                default=(b"", {}))
 
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
@@ -208,8 +207,16 @@ class Polygon(Footprint):
         else :meth:`contains_numpy`: the same cross products and tolerance.
         """
         p = _points(points)
-        fast = native.polygon_inside(p, self._v) if p.shape[0] else None
-        return fast if fast is not None else self.contains_numpy(p)
+        if p.shape[0] == 0 or not native.enabled():
+            return self.contains_numpy(p)
+        memo = self._kept(p)
+        inside = memo.get("inside")
+        if inside is None:
+            inside = native.polygon_inside(p, self._v)
+            if inside is None:
+                return self.contains_numpy(p)
+            memo["inside"] = inside
+        return np.array(inside)
 
     def contains_numpy(self, points: ArrayLike) -> NDArray[np.bool_]:
         """:meth:`contains` in numpy (the reference of the C kernel)."""
@@ -314,18 +321,33 @@ class Polygon(Footprint):
     def _sweep_rows(self, pts: FloatArray) -> FloatArray | None:
         """The points as the C sweep takes them (:func:`mobo.control.native.polygon_prepare`).
 
-        The last point set's rows are kept: a control cycle sweeps the same points several
-        times (the coarse grid, the back end's grid, the polish, the safety filter).
-        ``None`` when the kernel is unavailable.
+        Kept with the point set (:meth:`_kept`); ``None`` when the kernel is unavailable.
         """
         if not native.enabled():
             return None
-        key = pts.shape[0].to_bytes(8, "little") + pts.tobytes()
-        known, rows = self._rows
-        if known != key or rows is None:
-            rows = native.polygon_prepare(pts, self._v, self.circumradius)
-            object.__setattr__(self, "_rows", (key, rows))
+        memo = self._kept(pts)
+        rows = memo.get("rows")
+        if rows is None:
+            rows = memo["rows"] = native.polygon_prepare(pts, self._v, self.circumradius)
         return rows
+
+    def _kept(self, pts: FloatArray) -> dict[Any, Any]:
+        """What the native kernels found for the point set ``pts`` (M, 2), kept while it lasts.
+
+        A control cycle asks the same outline about the same points several times (the
+        coarse grid, the back end's grid, the polish and the safety filter sweep them; the
+        filter and the spinning candidates ask for the turn angles; the filter for the
+        points inside): the C kernels' sorted rows (``"rows"``), containment (``"inside"``)
+        and turn angles (``("turn", sense)``) of the last point set are kept, keyed by its
+        bytes (a point set equal in every bit). A new dict replaces the old one, never
+        cleared in place, so a concurrent caller keeps a consistent one.
+        """
+        key = pts.shape[0].to_bytes(8, "little") + pts.tobytes()
+        known, memo = self._memo
+        if known != key:
+            memo = {}
+            object.__setattr__(self, "_memo", (key, memo))
+        return memo
 
     def _both_ways(self, vv: FloatArray, ww: FloatArray, pts: FloatArray, max_range: float,
                    back: NDArray[np.bool_], numpy: bool) -> FloatArray:
@@ -383,8 +405,8 @@ class Polygon(Footprint):
 
         The native kernel (:func:`mobo.control.native.polygon_turn`) when it is available,
         else :meth:`turn_angle_numpy`. The last point set's two answers (one per sense) are
-        kept: a control cycle asks for them several times (its spinning candidates, the
-        safety filter's turn in place) with the same points.
+        kept (:meth:`_kept`): a control cycle asks for them several times (its spinning
+        candidates, the safety filter's turn in place) with the same points.
         """
         pts = _points(points)
         if pts.shape[0] == 0 or direction == 0:
@@ -392,18 +414,14 @@ class Polygon(Footprint):
         sense = math.copysign(1.0, direction)
         if not native.enabled():
             return self.turn_angle_numpy(sense, pts)
-        key = pts.shape[0].to_bytes(8, "little") + pts.tobytes()
-        known, angles = self._turns
-        if known != key:
-            angles = {}
-            object.__setattr__(self, "_turns", (key, angles))
-        angle = angles.get(sense)
+        memo = self._kept(pts)
+        angle = memo.get(("turn", sense))
         if angle is None:
             fast = native.polygon_turn(pts, self._v, sense)
             if fast is None:
                 return self.turn_angle_numpy(sense, pts)
-            angle = angles[sense] = fast
-        return angle
+            angle = memo[("turn", sense)] = fast
+        return float(angle)
 
     def turn_angle_numpy(self, direction: float, points: ArrayLike) -> float:
         """:meth:`turn_angle` in numpy (the reference of the C kernel)."""
