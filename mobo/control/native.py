@@ -254,13 +254,17 @@ static double rotation(long E, const edge *g, double qx, double qy, double sign,
         double qc = h->ac2 - rho2;
         double disc = h->qb * h->qb - 4.0 * h->qa * qc;
         if (!(disc >= 0.0)) continue;
-        double root = sqrt(disc);
-        double cl = h->ex * (qy - h->acy) - h->ey * (qx - h->acx);  /* q off the edge's line */
-        int both = root <= 1e-6 * (h->qa + fabs(h->qb)) || cl * cl <= 1e-18 * h->qa * (1.0 + rho2);
+        double root = sqrt(disc), den = 2.0 * h->qa;
         for (int r = 0; r < 2; ++r) {
-            double t = (r == 0 ? (-h->qb - root) : (-h->qb + root)) / (2.0 * h->qa);
-            if (!(t >= 0.0 && t <= 1.0)) continue;
-            if (r != enter && !both && t > 1e-9 && t < 1.0 - 1e-9) continue;
+            /* t = num / den in [0, 1] exactly when num in [0, den] (den > 0): tested first */
+            double num = r == 0 ? (-h->qb - root) : (-h->qb + root);
+            if (!(num >= 0.0 && num <= den)) continue;
+            if (r != enter && num > 1e-9 * den && num < (1.0 - 1e-9) * den
+                && root > 1e-6 * (h->qa + fabs(h->qb))) {
+                double cl = h->ex * (qy - h->acy) - h->ey * (qx - h->acx);  /* q off the line */
+                if (cl * cl > 1e-18 * h->qa * (1.0 + rho2)) continue;
+            }
+            double t = num / den;
             double hx = h->acx + t * h->ex, hy = h->acy + t * h->ey;
             double cr = qx * hy - qy * hx, dt = qx * hx + qy * hy;
             double y = sign > 0.0 ? -cr : cr;
