@@ -27,6 +27,7 @@ exact behaviours as always.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -96,6 +97,9 @@ class Reduction:
 def reach(spec: RobotSpec, sensing_range: float, horizon: int = 1) -> float:
     """Distance [m] from the robot beyond which a point changes no exact result.
 
+    A pure function of its arguments, kept per (spec, range, horizon) (:func:`_reach`): a
+    controller asks every cycle.
+
     A disc of radius r (``spec.radius``, margin included) touches a point p only after a path
     of at least |p| - r. The controller looks along paths of at most: the sensing range L
     (the clearance, capped at L; plus the path of ``horizon`` periods at ``v_max`` from which
@@ -103,6 +107,15 @@ def reach(spec: RobotSpec, sensing_range: float, horizon: int = 1) -> float:
     safety filter's cap (its free arcs are exact up to the stopping distance at ``v_max``
     plus 1 m, the cap of :func:`~mobo.control.safety.free_length`, read from it).
     """
+    try:
+        return _reach(spec, float(sensing_range), int(horizon))
+    except TypeError:  # an unhashable spec (e.g. a body with arrays): computed each time
+        return _reach.__wrapped__(spec, float(sensing_range), int(horizon))
+
+
+@functools.lru_cache(maxsize=64)
+def _reach(spec: RobotSpec, sensing_range: float, horizon: int) -> float:
+    """:func:`reach`, cached."""
     path = sensing_range + max(horizon - 1, 0) * spec.period * spec.v_max + REACH_SLACK
     safety_cap = float(free_length(0.0, 0.0, np.zeros((0, 2)), spec.radius, spec))
     return max(path, safety_cap) + spec.radius
