@@ -5,6 +5,8 @@
     PYTHONPATH=. python solvers/bench_polygon.py --worlds 271,176 --guide none \
         --save-cycles /tmp/c.pkl --commands /tmp/ref.npz      # record once, keep the commands
     PYTHONPATH=. python solvers/bench_polygon.py --load-cycles /tmp/c.pkl --check /tmp/ref.npz
+    git archive <commit> mobo | tar -x -C /tmp/before      # the code before, side by side:
+    PYTHONPATH=. python solvers/bench_polygon.py --load-cycles /tmp/c.pkl --against /tmp/before
 
 Runs BARN episodes of the ``barn-jackal-rect`` preset (grid back end), records every
 observation the controller is given (after the preset's stages: memory, scan-map guide
@@ -17,7 +19,9 @@ the median, p90, p99 and max of ``Controller.step`` [ms] and the number of point
 of the code replay the same cycles; ``--commands`` writes the replay's commands (v, omega, the
 status and the free distance of every cycle) and ``--check`` compares them bit for bit with
 such a file (exit status 1 and the first differing cycles if any differs). ``--profile N``
-prints the N functions of most own time (cProfile) of one more replay.
+prints the N functions of most own time (cProfile) of one more replay. ``--against TREE``
+replays the same cycles with another tree's code and this code, alternately (``--rounds``),
+checks that the commands are bit-identical and prints both rows (``side_by_side``).
 Wall times depend on the machine's load: docs/performance.md gives the command and the load.
 """
 
@@ -170,7 +174,14 @@ def main() -> None:
     ap.add_argument("--commands", default=None, help="write the replay's commands (.npz)")
     ap.add_argument("--check", default=None, help="compare the commands with this .npz")
     ap.add_argument("--profile", type=int, default=0, help="cProfile: print this many rows")
+    ap.add_argument("--against", default=None,
+                    help="a source tree (e.g. a git archive of the commit before): replay the "
+                         "same cycles with it and with this code, alternately, and compare")
+    ap.add_argument("--rounds", type=int, default=3, help="alternations of --against")
     a = ap.parse_args()
+    if a.against:
+        side_by_side(a)
+        return
     cycles = load_or_record(a)
     wall, cpu, cmds = replay(cycles, a.method, a.preset, a.footprint, a.repeat)
     if a.commands:
@@ -194,6 +205,49 @@ def main() -> None:
         bad = check(cmds, a.check)
         print(f"check: {bad} of {len(cycles)} commands differ from {a.check}")
         sys.exit(1 if bad else 0)
+
+
+def side_by_side(a: argparse.Namespace) -> None:
+    """Replay the same cycles with ``--against``'s code and this code, ``--rounds`` times each.
+
+    Each replay is a process of this script with ``PYTHONPATH`` set to the tree (this
+    script's own tree for "this"), alternating, so both see the same load; the first replay of
+    ``--against`` writes its commands and every replay of this code is checked against them
+    bit for bit. Prints a markdown table (CPU and wall times [ms], load) and the check.
+    """
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parents[1])
+    tmp = Path(tempfile.mkdtemp(prefix="bench_polygon_"))
+    cycles = a.load_cycles or str(tmp / "cycles.pkl")
+    if not a.load_cycles:
+        with open(cycles, "wb") as f:
+            pickle.dump(load_or_record(a), f)
+    base = ["--load-cycles", cycles, "--method", a.method, "--preset", a.preset,
+            "--footprint", a.footprint, "--repeat", str(a.repeat)]
+    rows, bad = [], 0
+    for r in range(a.rounds):
+        for name, tree in (("before", a.against), ("after", here)):
+            out = tmp / f"{name}{r}.json"
+            extra = (["--commands", str(tmp / "ref.npz")] if name == "before" and r == 0 else
+                     ["--check", str(tmp / "ref.npz")] if name == "after" else [])
+            env = {**os.environ, "PYTHONPATH": tree}
+            p = subprocess.run([sys.executable, __file__, *base, "--json", str(out), *extra],
+                               env=env, capture_output=True, text=True, check=False)
+            bad += p.returncode != 0
+            j = json.loads(out.read_text())
+            rows.append((name, r, j))
+    print("| code | round | CPU median | p90 | p99 | max | wall median | wall p99 | load |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for name, r, j in rows:
+        print(f"| {name} | {r} | {j['cpu_median_ms']:.2f} | {j['cpu_p90_ms']:.2f} | "
+              f"{j['cpu_p99_ms']:.2f} | {j['cpu_max_ms']:.2f} | {j['wall_median_ms']:.2f} | "
+              f"{j['wall_p99_ms']:.2f} | {j['load1']:.1f} |")
+    print(f"\n{rows[0][2]['cycles']} cycles; commands of 'after' bit-identical to 'before': "
+          f"{'yes' if bad == 0 else 'NO (' + str(bad) + ' replays differ or failed)'}")
+    sys.exit(1 if bad else 0)
 
 
 def load_or_record(a: argparse.Namespace) -> Cycles:
