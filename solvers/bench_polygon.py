@@ -12,7 +12,10 @@ Runs BARN episodes of the ``barn-jackal-rect`` preset (grid back end), records e
 observation the controller is given (after the preset's stages: memory, scan-map guide
 waypoint, and the 5 cm voxel decimation unless ``--voxel 0``), then replays them on a fresh
 controller of the same settings, each cycle from the recorded previous command, and prints
-the median, p90, p99 and max of ``Controller.step`` [ms] and the number of points per cycle.
+the median, p90, p99 and max of ``Controller.step`` [ms] and the number of points per cycle;
+``sweep_cpu`` is the CPU time inside the polygon sweep's native entry points (the C kernels
+and their ctypes wrappers: ``polygon_prepare`` and ``polygon_sweep``, ``polygon_distance``
+in code before them), ``rest_cpu`` the step less that.
 ``--footprint disc`` replays on the circumscribed disc (the controller before the polygon).
 
 ``--save-cycles`` / ``--load-cycles`` keep the recorded cycles (a pickle) so that two versions
@@ -108,19 +111,53 @@ def replay(cycles: Cycles, method: str, preset: str, footprint: str,
     """
     ctrl = replay_controller(method, preset, footprint)
     wall, cpu = np.full(len(cycles), np.inf), np.full(len(cycles), np.inf)
+    sweep = np.zeros(len(cycles))
     cmds: dict[str, list[Any]] = {"v": [], "omega": [], "status": [], "free": []}
+    spent = _time_sweeps()
     for rep in range(repeat):
         for i, (obs, prev) in enumerate(cycles):
             ctrl.previous = prev
+            spent[0] = 0.0
             t0, c0 = time.perf_counter(), time.process_time()
             cmd = ctrl.step(obs)
             c1, t1 = time.process_time(), time.perf_counter()
+            if c1 - c0 < cpu[i]:
+                sweep[i] = spent[0]
             wall[i], cpu[i] = min(wall[i], t1 - t0), min(cpu[i], c1 - c0)
             if rep == 0:
                 for k, x in (("v", cmd.v), ("omega", cmd.omega), ("status", str(cmd.status)),
                              ("free", cmd.diagnostics.get("free_distance", np.nan))):
                     cmds[k].append(x)
-    return wall, cpu, {k: np.asarray(x) for k, x in cmds.items()}
+    out = {k: np.asarray(x) for k, x in cmds.items()}
+    out["sweep_cpu"] = sweep
+    return wall, cpu, out
+
+
+def _time_sweeps() -> list[float]:
+    """Wrap the polygon sweep's native entry points to add their CPU time [s] to a counter.
+
+    ``native.polygon_prepare`` and ``polygon_sweep`` (``polygon_distance`` in code before
+    them) as the footprint calls them; returns the one-element counter the caller resets per
+    cycle.
+    """
+    from mobo.control import native
+
+    names = (("polygon_prepare", "polygon_sweep") if hasattr(native, "polygon_sweep") else
+             ("polygon_distance",))
+    spent = [0.0]
+
+    def timed(inner: Any) -> Any:
+        def call(*args: Any) -> Any:
+            c0 = time.process_time()
+            try:
+                return inner(*args)
+            finally:
+                spent[0] += time.process_time() - c0
+        return call
+
+    for name in names:
+        setattr(native, name, timed(getattr(native, name)))
+    return spent
 
 
 def check(cmds: dict[str, np.ndarray], path: str) -> int:
@@ -184,13 +221,15 @@ def main() -> None:
         return
     cycles = load_or_record(a)
     wall, cpu, cmds = replay(cycles, a.method, a.preset, a.footprint, a.repeat)
+    sweep = 1e3 * cmds.pop("sweep_cpu")
     if a.commands:
         np.savez(a.commands, **cmds)
     if a.profile:
         profile(cycles, a.method, a.preset, a.footprint, a.profile)
     npts = np.array([len(np.asarray(o.points).reshape(-1, 2)) for o, _ in cycles])
     out: dict[str, Any] = {"cycles": len(cycles)}
-    for name, t in (("wall", 1e3 * wall), ("cpu", 1e3 * cpu)):
+    for name, t in (("wall", 1e3 * wall), ("cpu", 1e3 * cpu), ("sweep_cpu", sweep),
+                    ("rest_cpu", 1e3 * cpu - sweep)):
         out.update({f"{name}_median_ms": float(np.median(t)),
                     f"{name}_p90_ms": float(np.quantile(t, 0.9)),
                     f"{name}_p99_ms": float(np.quantile(t, 0.99)),
@@ -239,11 +278,13 @@ def side_by_side(a: argparse.Namespace) -> None:
             bad += p.returncode != 0
             j = json.loads(out.read_text())
             rows.append((name, r, j))
-    print("| code | round | CPU median | p90 | p99 | max | wall median | wall p99 | load |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| code | round | CPU median | p90 | p99 | max | sweep median | rest median | "
+          "wall median | wall p99 | load |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for name, r, j in rows:
         print(f"| {name} | {r} | {j['cpu_median_ms']:.2f} | {j['cpu_p90_ms']:.2f} | "
-              f"{j['cpu_p99_ms']:.2f} | {j['cpu_max_ms']:.2f} | {j['wall_median_ms']:.2f} | "
+              f"{j['cpu_p99_ms']:.2f} | {j['cpu_max_ms']:.2f} | {j['sweep_cpu_median_ms']:.2f} | "
+              f"{j['rest_cpu_median_ms']:.2f} | {j['wall_median_ms']:.2f} | "
               f"{j['wall_p99_ms']:.2f} | {j['load1']:.1f} |")
     print(f"\n{rows[0][2]['cycles']} cycles; commands of 'after' bit-identical to 'before': "
           f"{'yes' if bad == 0 else 'NO (' + str(bad) + ' replays differ or failed)'}")
