@@ -99,3 +99,15 @@ def test_turn_angle_without_native_is_numpy(monkeypatch):
     poly.turn_angle(1.0, pts)
     monkeypatch.setenv("MOBO_NATIVE", "0")
     assert poly.turn_angle(1.0, pts) == poly.turn_angle_numpy(1.0, pts)
+
+
+def test_sweep_without_native_after_kept_rows_is_numpy(monkeypatch):
+    """Rows kept while the kernel was on are not used once MOBO_NATIVE=0: numpy answers."""
+    rng = np.random.default_rng(6)
+    pts = near_scan(rng)
+    v, w = window(rng)
+    poly = Polygon.rectangle(0.42, 0.33, padding=0.03)
+    poly.arc_distance(v, w, pts, 3.0)
+    monkeypatch.setenv("MOBO_NATIVE", "0")
+    np.testing.assert_array_equal(poly.arc_distance(v, w, pts, 3.0),
+                                  poly.arc_distance_numpy(v, w, pts, 3.0))

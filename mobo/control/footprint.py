@@ -207,9 +207,9 @@ class Polygon(Footprint):
         else :meth:`contains_numpy`: the same cross products and tolerance.
         """
         p = _points(points)
-        if p.shape[0] == 0 or not native.enabled():
+        if p.shape[0] == 0:
             return self.contains_numpy(p)
-        memo = self._kept(p)
+        memo = self._kept(p)  # a kept mask is the numpy rule's too (same cross products)
         inside = memo.get("inside")
         if inside is None:
             inside = native.polygon_inside(p, self._v)
@@ -312,9 +312,10 @@ class Polygon(Footprint):
         if back.any():
             return self._both_ways(vv, ww, pts, max_range, back, numpy=False).reshape(shape)
         rows = self._sweep_rows(pts)
-        if rows is None:
+        out = None if rows is None else native.polygon_sweep(vv, ww, rows, self._v,
+                                                             self.circumradius, max_range)
+        if out is None:
             return self.arc_distance_numpy(v_a, w_a, pts, max_range)
-        out = native.polygon_sweep(vv, ww, rows, self._v, self.circumradius, max_range)
         self._spins(out, vv, ww, pts, max_range)
         return out.reshape(shape)
 
@@ -323,8 +324,6 @@ class Polygon(Footprint):
 
         Kept with the point set (:meth:`_kept`); ``None`` when the kernel is unavailable.
         """
-        if not native.enabled():
-            return None
         memo = self._kept(pts)
         rows = memo.get("rows")
         if rows is None:

@@ -863,19 +863,23 @@ def polygon_prepare(pts: np.ndarray, vertices: np.ndarray,
 
 
 def polygon_sweep(v: np.ndarray, omega: np.ndarray, rows: np.ndarray, vertices: np.ndarray,
-                  circumradius: float, max_range: float) -> np.ndarray:
+                  circumradius: float, max_range: float) -> np.ndarray | None:
     """Native sweep along arcs through :func:`polygon_prepare`'s rows (see there).
 
     Returns:
-        (K,) distances [m] (rows with v <= 0: ``max_range``; all 0 when a point is inside).
+        (K,) distances [m] (rows with v <= 0: ``max_range``; all 0 when a point is inside),
+        or ``None`` when the kernel is unavailable (e.g. ``MOBO_NATIVE=0`` since the rows were
+        prepared).
 
     Raises:
         MemoryError: the kernel could not allocate its scratch.
 
     """
     fns = polygon_kernels()
+    if fns is None:
+        return None
     v = np.ascontiguousarray(v, dtype=np.float64)
-    if rows.shape[1] == 0 or fns is None:
+    if rows.shape[1] == 0:
         return np.zeros(v.shape[0])
     omega = np.ascontiguousarray(omega, dtype=np.float64)
     a = np.ascontiguousarray(vertices, dtype=np.float64)
