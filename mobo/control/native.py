@@ -24,8 +24,12 @@ implementation is used: results agree to rounding, speed differs.
 The convex polygon's sweep (:meth:`mobo.control.footprint.Polygon.arc_distance`, the Jackal's
 rectangle) has its own kernels, :func:`polygon_distance` and :func:`polygon_turn`: the same
 expressions as the numpy code, with the disc kernel's nearest-first early exit (bounded by
-the polygon's circumradius) and an exact annulus test that skips points whose circle about
-the arc's centre misses the polygon; agreement with numpy is tested (<= 1e-12 m).
+the polygon's circumradius) and exact tests that skip points which cannot shorten the
+distance (their circle about the arc's centre misses the polygon, or their turn to the
+polygon's angular sector exceeds the smallest contact turn found, ``arc_min`` in the C
+source); agreement with numpy is tested (<= 1e-12 m), and the distances are bit-identical to
+those of the kernel before these tests (``solvers/bench_polygon.py --check``,
+docs/performance.md). :func:`polygon_inside` is ``Polygon.contains`` in C.
 
 A further kernel, :func:`dijkstra`, is the cost-to-go field of :class:`mobo.sim.guide.CostToGo`
 (Dijkstra's algorithm on an 8-connected grid), built the same way into its own library.
@@ -207,6 +211,14 @@ static double pseudo_angle(double y, double x) {
     return y >= 0.0 ? 1.0 - p : 3.0 + p;
 }
 
+/* Whether the pseudo-angle of (y, x) exceeds P, without the division (rounding aside,
+   pseudo_angle(y, x) > P; the callers' guard bands cover the difference). */
+static int above(double y, double x, double P) {
+    double n = fabs(x) + fabs(y);
+    if (y >= 0.0) return P < 2.0 && x < (1.0 - P) * n;
+    return P < 2.0 || x > (P - 3.0) * n;
+}
+
 /* The rotation angle [rad] in [0, 2 pi) of (y, x), as numpy's atan2 and mod: an angle within
    1e-12 of 2 pi is 0 (touching now). */
 static double turn_of(double y, double x) {
@@ -220,30 +232,90 @@ static double turn_of(double y, double x) {
 /* Rotation [rad] in [0, 2 pi] of the point q (relative to c) about c until it meets an edge;
    the point turns clockwise for sign > 0 (a left turn of the robot). The contacts are
    compared by their pseudo-angle and only the first is converted (atan2 once); a contact just
-   short of a full turn (within 1e-11 rad, where numpy rounds to 0) is converted at once. */
-static double rotation(long E, const edge *g, double qx, double qy, double sign) {
+   short of a full turn (within 1e-11 rad, where numpy rounds to 0) is converted at once.
+   Per edge, of the circle's two crossings of the edge's line only the one where a point
+   turning with sign enters the polygon's side (h . e < 0 for sign > 0, the root -qb - sqrt)
+   can be a first contact (a point outside the polygon meets its boundary first where it
+   enters it); the other is also evaluated where rounding could make it the first: near
+   tangency (a small root), at an end of the edge (t within 1e-9 of 0 or 1) or with q on the
+   edge's line (within 1e-9 relative), so the first contact is the one numpy finds.
+   A first contact whose pseudo-angle exceeds limit is not converted: 2 pi is returned (the
+   caller passes the pseudo-angle beyond which a contact cannot change its minimum; 5: none).
+   *pa receives the first contact's pseudo-angle (5 when there is none or it was not
+   converted, -1 for the contact at once). */
+static double rotation(long E, const edge *g, double qx, double qy, double sign,
+                       double limit, double *pa) {
     double rho2 = qx * qx + qy * qy, best = 5.0, by = 0.0, bx = 0.0;
+    int enter = sign > 0.0 ? 0 : 1;  /* the root where a turning point enters the edge's side */
+    *pa = 5.0;
     for (long e = 0; e < E; ++e) {
         const edge *h = &g[e];
         if (rho2 > h->hi2 || rho2 < h->lo2) continue;
         double qc = h->ac2 - rho2;
         double disc = h->qb * h->qb - 4.0 * h->qa * qc;
         if (!(disc >= 0.0)) continue;
-        double root = sqrt(disc);
+        double root = sqrt(disc), den = 2.0 * h->qa;
         for (int r = 0; r < 2; ++r) {
-            double t = (r == 0 ? (-h->qb - root) : (-h->qb + root)) / (2.0 * h->qa);
-            if (!(t >= 0.0 && t <= 1.0)) continue;
+            /* t = num / den in [0, 1] exactly when num in [0, den] (den > 0): tested first */
+            double num = r == 0 ? (-h->qb - root) : (-h->qb + root);
+            if (!(num >= 0.0 && num <= den)) continue;
+            if (r != enter && num > 1e-9 * den && num < (1.0 - 1e-9) * den
+                && root > 1e-6 * (h->qa + fabs(h->qb))) {
+                double cl = h->ex * (qy - h->acy) - h->ey * (qx - h->acx);  /* q off the line */
+                if (cl * cl > 1e-18 * h->qa * (1.0 + rho2)) continue;
+            }
+            double t = num / den;
             double hx = h->acx + t * h->ex, hy = h->acy + t * h->ey;
             double cr = qx * hy - qy * hx, dt = qx * hx + qy * hy;
             double y = sign > 0.0 ? -cr : cr;
             if (y < 0.0 && dt > 0.0 && -y <= 1e-11 * dt) {
-                if (turn_of(y, dt) == 0.0) return 0.0;
+                if (turn_of(y, dt) == 0.0) { *pa = -1.0; return 0.0; }
             }
-            double pa = pseudo_angle(y, dt);
-            if (pa < best) { best = pa; by = y; bx = dt; }
+            if (above(y, dt, limit)) continue;  /* beyond the limit: not the answer */
+            double p = pseudo_angle(y, dt);
+            if (p < best) { best = p; by = y; bx = dt; }
         }
     }
-    return best > 4.0 ? TWO_PI : turn_of(by, bx);
+    if (best > 4.0 || best > limit) return TWO_PI;
+    *pa = best;
+    return turn_of(by, bx);
+}
+
+/* The pseudo-angle a contact must not exceed to shorten a minimum turn of ang [rad]: that of
+   ang plus a guard band of 1e-9 rad (a pseudo-angle grows by at least half a radian per
+   radian, so the band covers the rounding of both); 5 (no bound) when ang + 1e-9 >= 2 pi. */
+static double pseudo_limit(double ang) {
+    if (!(ang + 1e-9 < TWO_PI)) return 5.0;
+    return pseudo_angle(sin(ang + 1e-9), cos(ang + 1e-9)) + 1e-9;
+}
+
+/* The angular sector of the polygon seen from c, for points turning with sign (clockwise for
+   sign > 0): *ux, *uy the leading vertex U (relative to c; the first direction of the sector
+   a turning point meets) and *p_in the pseudo-angle of the turn from the trailing vertex W to
+   U, less a guard band: a point whose turn to U is above *p_in lies inside the sector. Every
+   point of the polygon is seen within the sector, so a point's first contact needs at least
+   its turn to U when that is below *p_in. Returns 0 (no sector) when c is not outside the
+   polygon (lo2 = 0). g is the polygon about c (edges_about). */
+static int sector_about(long E, const edge *g, double sign, double lo2, double *ux,
+                        double *uy, double *p_in) {
+    if (!(lo2 > 0.0)) return 0;
+    long u = -1, w = -1;
+    for (long i = 0; i < E; ++i) {
+        int lead = 1, trail = 1;
+        for (long j = 0; j < E; ++j) {
+            double cr = g[i].acx * g[j].acy - g[i].acy * g[j].acx;  /* > 0: j ccw of i */
+            if (sign * cr > 0.0) lead = 0;
+            if (sign * cr < 0.0) trail = 0;
+        }
+        if (lead && u < 0) u = i;
+        if (trail && w < 0) w = i;
+    }
+    if (u < 0 || w < 0) return 0;
+    *ux = g[u].acx; *uy = g[u].acy;
+    double cr = g[w].acx * g[u].acy - g[w].acy * g[u].acx;
+    double dt = g[w].acx * g[u].acx + g[w].acy * g[u].acy;
+    *p_in = pseudo_angle(sign > 0.0 ? -cr : cr, dt) - 1e-9;
+    return 1;
 }
 
 /* Travel [m] along +x before (x, y) meets an edge; INFINITY if never. */
@@ -268,41 +340,84 @@ static int by_bound(const void *p, const void *q) {
     return (x > y) - (x < y);
 }
 
-/* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
-   polygon touches one of the M points (row-major (M, 2)), capped at L; rows with v <= 0 get L
-   (the caller handles turning in place). Returns 1 (and out = 0) when a point is inside the
-   polygon, 0 otherwise, -1 out of memory. R is the polygon's circumradius: a point P cannot
-   be touched before s = |P| - R, so points are visited by that bound and the scan stops once
-   it reaches the smallest distance found; a point whose circle about the arc's centre misses
-   the annulus holding the polygon (a relative 1e-9 guard band) is skipped. */
-int mobo_polygon_distance(long K, const double *v, const double *w, long M, const double *pts,
-                          long E, const double *a, double R, double L, double *out) {
-    for (long m = 0; m < M; ++m) {
-        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) {
-            for (long i = 0; i < K; ++i) out[i] = 0.0;
-            return 1;
+/* The path length [m] along the arc of curvature 1 / cy (|k| = ak, sign its sign) before the
+   polygon (g: its edges about the centre (0, cy), lo2 and hi2 its annulus, guarded) touches
+   one of the n points s (rows (|P| - R, x, y) by increasing bound), capped at L. Points are
+   visited by their bound |P| - R (none can be touched earlier) while it is below the smallest
+   distance found and below |cy| + hi - R (beyond, the point's circle about the centre lies
+   outside the annulus). A point is skipped, exactly, when its circle misses the annulus or
+   when its turn to the polygon's angular sector (sector_about) exceeds the smallest contact
+   turn found (pseudo-angles, guarded); a contact is converted to an angle only when it can
+   shorten that turn (rotation's limit). So the minimum is that of every point, whatever the
+   order: the point *hint (the one that bound the previous arc of the batch, a neighbour in
+   the window) is swept first, so that the bound starts near the minimum; *hint receives the
+   point that bound this arc. */
+static double arc_min(long n, const double *s, long E, const edge *g, double cy, double ak,
+                      double sign, double lo2, double hi2, double R, double L, long *hint) {
+    double d = L, ux = 0.0, uy = 0.0, p_in = 0.0;
+    double reach = (fabs(cy) + sqrt(hi2) - R) * (1.0 + 1e-9) + 1e-9;
+    int cone = sector_about(E, g, sign, lo2, &ux, &uy, &p_in);
+    double limit = pseudo_limit(d * ak);
+    long first = *hint >= 0 && *hint < n ? *hint : -1, best = -1;
+    for (long j = first < 0 ? 0 : -1; j < n; ++j) {
+        long m = j < 0 ? first : j;
+        if (j >= 0 && !(s[3 * m] < d && s[3 * m] < reach)) break;
+        if (m == first && j >= 0) continue;
+        double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
+        double rho2 = qx * qx + qy * qy;
+        if (rho2 > hi2 || rho2 < lo2) continue;
+        if (cone) {
+            double cr = qx * uy - qy * ux, dt = qx * ux + qy * uy, gy = sign > 0.0 ? -cr : cr;
+            if (above(gy, dt, limit) && !above(gy, dt, p_in)) continue;
+        }
+        double pa, ang = rotation(E, g, qx, qy, sign, limit, &pa);
+        if (ang < TWO_PI) {
+            double e = ang / ak;
+            if (e < d) {
+                d = e;
+                best = m;
+                limit = pa < 0.0 ? -1.0 : pa + 1e-9;
+            }
         }
     }
-    double *s = (double *)malloc(sizeof(double) * 3 * (M > 0 ? M : 1));
-    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
-    if (s == NULL || g == NULL) { free(s); free(g); return -1; }
-    long n = 0;
+    if (best >= 0) *hint = best;
+    return d;
+}
+
+/* The M points (row-major (M, 2)) as rows (|P| - R, x, y) by increasing bound into s (3 M):
+   R is the polygon's circumradius, so a point P cannot be touched before the reference point
+   has travelled |P| - R. Returns M, or -1 when a point is inside the polygon. */
+long mobo_polygon_prepare(long M, const double *pts, long E, const double *a, double R,
+                          double *s) {
+    for (long m = 0; m < M; ++m) {
+        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) return -1;
+    }
     for (long m = 0; m < M; ++m) {
         double x = pts[2 * m], y = pts[2 * m + 1];
-        double b = sqrt(x * x + y * y) - R;
-        if (b >= L) continue;
-        s[3 * n] = b; s[3 * n + 1] = x; s[3 * n + 2] = y;
-        ++n;
+        s[3 * m] = sqrt(x * x + y * y) - R; s[3 * m + 1] = x; s[3 * m + 2] = y;
     }
-    qsort(s, (size_t)n, 3 * sizeof(double), by_bound);
+    qsort(s, (size_t)M, 3 * sizeof(double), by_bound);
+    return M;
+}
+
+/* out[i]: path length of the reference point along the arc of (v[i], w[i]) before the
+   polygon touches one of the n points s (mobo_polygon_prepare's rows: none inside), capped
+   at L; rows with v <= 0 get L (the caller handles turning in place). Points are visited by
+   their bound and the scan stops once it reaches the smallest distance found (arc_min; the
+   straight distance likewise). Returns 0, or -1 out of memory. */
+int mobo_polygon_sweep(long K, const double *v, const double *w, long n, const double *s,
+                       long E, const double *a, double R, double L, double *out) {
+    edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
+    if (g == NULL) return -1;
     double line = -1.0;  /* the straight distance, computed once */
+    long hint = -1;  /* the point that bound the last arc: swept first */
     for (long i = 0; i < K; ++i) {
         if (!(v[i] > 0.0)) { out[i] = L; continue; }
         double k = w[i] / v[i];
         if (fabs(k) < STRAIGHT_KAPPA) {
             if (line < 0.0) {
                 line = L;
-                for (long m = 0; m < n; ++m) {
+                for (long m = 0; m < n && s[3 * m] < line; ++m) {
                     double d = straight(E, a, s[3 * m + 1], s[3 * m + 2]);
                     if (d < line) line = d;
                 }
@@ -314,27 +429,36 @@ int mobo_polygon_distance(long K, const double *v, const double *w, long M, cons
         edges_about(E, a, 0.0, cy, g, &lo2, &hi2);
         hi2 *= 1.0 + 1e-9;
         lo2 *= 1.0 - 1e-9;
-        double d = L;
-        for (long m = 0; m < n && s[3 * m] < d; ++m) {
-            double qx = s[3 * m + 1], qy = s[3 * m + 2] - cy;
-            double rho2 = qx * qx + qy * qy;
-            if (rho2 > hi2 || rho2 < lo2) continue;
-            double ang = rotation(E, g, qx, qy, sign);
-            if (ang < TWO_PI) {
-                double e = ang / ak;
-                if (e < d) d = e;
-            }
-        }
-        out[i] = d;
+        out[i] = arc_min(n, s, E, g, cy, ak, sign, lo2, hi2, R, L, &hint);
     }
-    free(s); free(g);
+    free(g);
     return 0;
 }
 
+/* mobo_polygon_prepare then mobo_polygon_sweep: returns 1 (and out = 0) when a point is
+   inside the polygon, 0 otherwise, -1 out of memory. */
+int mobo_polygon_distance(long K, const double *v, const double *w, long M, const double *pts,
+                          long E, const double *a, double R, double L, double *out) {
+    double *s = (double *)malloc(sizeof(double) * 3 * (M > 0 ? M : 1));
+    if (s == NULL) return -1;
+    if (mobo_polygon_prepare(M, pts, E, a, R, s) < 0) {
+        for (long i = 0; i < K; ++i) out[i] = 0.0;
+        free(s);
+        return 1;
+    }
+    int r = mobo_polygon_sweep(K, v, w, M, s, E, a, R, L, out);
+    free(s);
+    return r;
+}
+
 /* The rotation [rad] in place (sign of direction) before the polygon meets a point (2 pi if
-   none); out[0] receives it. Returns -1 out of memory, else 0. */
+   none); out[0] receives it. Returns 1 (and out = 0) when a point is inside the polygon, -1
+   out of memory, else 0. */
 int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double direction,
                       double *out) {
+    for (long m = 0; m < M; ++m) {
+        if (polygon_contains(E, a, pts[2 * m], pts[2 * m + 1])) { out[0] = 0.0; return 1; }
+    }
     edge *g = (edge *)malloc(sizeof(edge) * (E > 0 ? E : 1));
     if (g == NULL) return -1;
     double lo2, hi2, best = TWO_PI, sign = direction > 0.0 ? 1.0 : -1.0;
@@ -343,12 +467,20 @@ int mobo_polygon_turn(long M, const double *pts, long E, const double *a, double
         double qx = pts[2 * m], qy = pts[2 * m + 1];
         double rho2 = qx * qx + qy * qy;
         if (rho2 > hi2 * (1.0 + 1e-9)) continue;
-        double ang = rotation(E, g, qx, qy, sign);
+        double pa, ang = rotation(E, g, qx, qy, sign, 5.0, &pa);
         if (ang < best) best = ang;
     }
     out[0] = best;
     free(g);
     return 0;
+}
+
+/* inside[m] = 1 when point m (row-major (M, 2)) lies inside or on the polygon (the cross
+   products of Polygon.contains, the same tolerance), else 0. */
+void mobo_polygon_inside(long M, const double *pts, long E, const double *a,
+                         unsigned char *inside) {
+    for (long m = 0; m < M; ++m) inside[m] = (unsigned char)polygon_contains(E, a, pts[2 * m],
+                                                                           pts[2 * m + 1]);
 }
 """
 
@@ -639,31 +771,51 @@ def arc_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, radius: floa
     return out
 
 
-def polygon_kernels() -> tuple[Any, Any] | None:
-    """The compiled ``mobo_polygon_distance`` and ``mobo_polygon_turn``, or ``None``.
+#: The polygon kernels: Python name -> (C symbol, argument types).
+_POLYGON_FNS: dict[str, tuple[str, list[Any]]] = {
+    "distance": ("mobo_polygon_distance", [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
+                                           ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                           ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                           ctypes.c_void_p]),
+    "prepare": ("mobo_polygon_prepare", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                         ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]),
+    "sweep": ("mobo_polygon_sweep", [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p,
+                                     ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                     ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                     ctypes.c_void_p]),
+    "turn": ("mobo_polygon_turn", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                   ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]),
+    "inside": ("mobo_polygon_inside", [ctypes.c_long, ctypes.c_void_p, ctypes.c_long,
+                                       ctypes.c_void_p, ctypes.c_void_p]),
+}
+
+
+def polygon_kernels() -> dict[str, Any] | None:
+    """The compiled polygon functions by name (:data:`_POLYGON_FNS`), or ``None``.
 
     Built (or loaded from the cache) once per process, like :func:`arc_kernel`; a failed
     build is remembered (``_state["polygon_error"]``).
     """
-    pair = _state.get("polygon_pair")
-    if pair is not None and enabled():
-        return pair
-    p, lg, dbl = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
-    dist = _kernel("polygon", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_distance",
-                   [lg, p, p, lg, p, lg, p, dbl, dbl, p])
-    if dist is None:
-        return None
-    turn = _kernel("polygon_turn", POLYGON_SOURCE, "mobo_polygon", "mobo_polygon_turn",
-                   [lg, p, lg, p, dbl, p])
-    if turn is None:
-        return None
-    _state["polygon_pair"] = (dist, turn)
-    return dist, turn
+    fns = _state.get("polygon_fns")
+    if fns is not None and enabled():
+        return fns
+    out = {}
+    for name, (symbol, argtypes) in _POLYGON_FNS.items():
+        key = "polygon" if name == "distance" else f"polygon_{name}"
+        fn = _kernel(key, POLYGON_SOURCE, "mobo_polygon", symbol, argtypes)
+        if fn is None:
+            return None
+        out[name] = fn
+    out["prepare"].restype = ctypes.c_long
+    _state["polygon_fns"] = out
+    return out
 
 
 def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices: np.ndarray,
                      circumradius: float, max_range: float) -> np.ndarray | None:
     """Native sweep of a convex polygon along arcs (``Polygon.arc_distance``).
+
+    :func:`polygon_prepare` then :func:`polygon_sweep`.
 
     Args:
         v: flat speeds (K,) [m/s].
@@ -678,25 +830,71 @@ def polygon_distance(v: np.ndarray, omega: np.ndarray, pts: np.ndarray, vertices
         polygon), or ``None`` when the kernel is unavailable.
 
     """
+    rows = polygon_prepare(pts, vertices, circumradius)
+    if rows is None:
+        return None
+    return polygon_sweep(v, omega, rows, vertices, circumradius, max_range)
+
+
+def polygon_prepare(pts: np.ndarray, vertices: np.ndarray,
+                    circumradius: float) -> np.ndarray | None:
+    """The points as the sweep takes them: rows (|P| - R, x, y) by increasing bound.
+
+    Args:
+        pts: obstacle points (M, 2) [m].
+        vertices: the polygon (E, 2) [m], counter-clockwise.
+        circumradius: its largest vertex distance R from the origin [m].
+
+    Returns:
+        (M, 3) rows, or an array of shape (1, 0) when a point is inside the polygon (every
+        distance is then 0); ``None`` when the kernel is unavailable.
+
+    """
+    fns = polygon_kernels()
+    if fns is None:
+        return None
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
+    rows = np.empty((pts.shape[0], 3))
+    if fns["prepare"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data,
+                      float(circumradius), rows.ctypes.data) < 0:
+        return np.empty((1, 0))
+    return rows
+
+
+def polygon_sweep(v: np.ndarray, omega: np.ndarray, rows: np.ndarray, vertices: np.ndarray,
+                  circumradius: float, max_range: float) -> np.ndarray | None:
+    """Native sweep along arcs through :func:`polygon_prepare`'s rows (see there).
+
+    Returns:
+        (K,) distances [m] (rows with v <= 0: ``max_range``; all 0 when a point is inside),
+        or ``None`` when the kernel is unavailable (e.g. ``MOBO_NATIVE=0`` since the rows were
+        prepared).
+
+    Raises:
+        MemoryError: the kernel could not allocate its scratch.
+
+    """
     fns = polygon_kernels()
     if fns is None:
         return None
     v = np.ascontiguousarray(v, dtype=np.float64)
+    if rows.shape[1] == 0:
+        return np.zeros(v.shape[0])
     omega = np.ascontiguousarray(omega, dtype=np.float64)
-    pts = np.ascontiguousarray(pts, dtype=np.float64)
     a = np.ascontiguousarray(vertices, dtype=np.float64)
     out = np.empty(v.shape[0])
-    if fns[0](v.shape[0], v.ctypes.data, omega.ctypes.data, pts.shape[0], pts.ctypes.data,
-              a.shape[0], a.ctypes.data, float(circumradius), float(max_range),
-              out.ctypes.data) < 0:
-        raise MemoryError("mobo_polygon_distance: out of memory")
+    if fns["sweep"](v.shape[0], v.ctypes.data, omega.ctypes.data, rows.shape[0],
+                    rows.ctypes.data, a.shape[0], a.ctypes.data, float(circumradius),
+                    float(max_range), out.ctypes.data) < 0:
+        raise MemoryError("mobo_polygon_sweep: out of memory")
     return out
 
 
 def polygon_turn(pts: np.ndarray, vertices: np.ndarray, direction: float) -> float | None:
     """Native rotation [rad] in place before the polygon meets a point (``2 pi``: none).
 
-    ``None`` when the kernel is unavailable. The caller handles points inside the polygon.
+    0 when a point is inside (or on) the polygon; ``None`` when the kernel is unavailable.
     """
     fns = polygon_kernels()
     if fns is None:
@@ -704,10 +902,25 @@ def polygon_turn(pts: np.ndarray, vertices: np.ndarray, direction: float) -> flo
     pts = np.ascontiguousarray(pts, dtype=np.float64)
     a = np.ascontiguousarray(vertices, dtype=np.float64)
     out = np.empty(1)
-    if fns[1](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, float(direction),
-              out.ctypes.data) != 0:
+    if fns["turn"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, float(direction),
+              out.ctypes.data) < 0:
         raise MemoryError("mobo_polygon_turn: out of memory")
     return float(out[0])
+
+
+def polygon_inside(pts: np.ndarray, vertices: np.ndarray) -> np.ndarray | None:
+    """Which points (M, 2) [m] lie inside or on the polygon (``Polygon.contains``), or ``None``.
+
+    ``None`` when the kernel is unavailable.
+    """
+    fns = polygon_kernels()
+    if fns is None:
+        return None
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    a = np.ascontiguousarray(vertices, dtype=np.float64)
+    out = np.empty(pts.shape[0], np.uint8)
+    fns["inside"](pts.shape[0], pts.ctypes.data, a.shape[0], a.ctypes.data, out.ctypes.data)
+    return out.view(np.bool_)
 
 
 def dijkstra_kernel() -> Any:
