@@ -568,7 +568,7 @@ class Controller:
             return memo[2]
         safety, prefer, th = self._filter(s), self._freest_turn(s, window), s.threat
         out = safety.brake(s.points, window, prefer, corridor=s.corridor,
-                           extra=None if th is None else th.admits)
+                           extra=None if th is None else th.admits, measured=(s.v, s.omega))
         if th is not None and not out[2]:  # the evasion brake: out of the moving path
             vg, wg = window.grid(*safety.shape, (window.v_lo,), (prefer,))
             best = evade(lambda a, b: safety.safe(a, b, s.points, corridor=s.corridor),

@@ -35,7 +35,9 @@ it; the classical peers (:mod:`mobo.control.peers.base`) use the same functions.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -66,6 +68,9 @@ ZONE_SLACK = 1e-9
 RECOVERY_SLACK = 1e-9
 #: Slack [rad/s] of the turn-limit test ``|omega| r_min <= v``.
 TURN_SLACK = 1e-12
+#: Share of a non-disc outline's safety margin its braking command may use
+#: (:meth:`SafetyFilter.braking_filter`).
+BRAKE_MARGIN_SHARE = 0.5
 
 Mask = NDArray[np.bool_]
 
@@ -98,13 +103,63 @@ def free_length(v: Any, omega: Any, points: np.ndarray, radius: float,
     return np.asarray(arc_distance(v, omega, points, radius, cap))
 
 
-def follows_turn(v: Any, omega: Any, spec: RobotSpec) -> Mask:
-    """Whether the robot can follow (v, omega): ``|omega| r_min <= |v|`` (always without r_min)."""
+def follows_turn(v: Any, omega: Any, spec: RobotSpec, speed: float | None = None) -> Mask:
+    """Whether the robot can follow (v, omega): its turn limit and, if grip-limited, its grip.
+
+    ``|omega| r_min <= |v|`` (with ``spec.min_turn_radius``) and, for a robot whose limits
+    ask more than its grip (:func:`lateral_budget`), ``|v omega|`` within the lateral budget
+    and, from the measured ``speed`` [m/s] (if given), the period's speed change and the arc
+    within ``accel_max`` together: ``((v - speed) / T)^2 + (v omega)^2 <= accel_max^2``.
+    """
     v, omega = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
-    if spec.min_turn_radius is None:
-        return np.ones(v.shape, bool)
-    speed = np.where(v < 0, -v, np.maximum(v, 0.0))
-    return np.asarray(np.abs(omega) * spec.min_turn_radius <= speed + TURN_SLACK)
+    vabs = np.where(v < 0, -v, np.maximum(v, 0.0))
+    ok = np.ones(v.shape, bool)
+    if spec.min_turn_radius is not None:
+        ok = np.abs(omega) * spec.min_turn_radius <= vabs + TURN_SLACK
+    budget = lateral_budget(spec)
+    if budget is None:
+        return np.asarray(ok)
+    lateral = np.abs(omega) * vabs
+    ok = ok & (lateral <= budget + TURN_SLACK)
+    if speed is not None:
+        along = (v - float(speed)) / spec.period
+        ok &= along * along + lateral * lateral <= spec.accel_max ** 2 * (1.0 + 1e-9)
+    return np.asarray(ok)
+
+
+def lateral_budget(spec: RobotSpec) -> float | None:
+    """Largest centripetal acceleration |v omega| [m/s^2] the filter admits (None: no bound).
+
+    A wheeled robot holds an arc only while its acceleration, along and across the path
+    together, stays within what its tyres transmit; beyond it the body skids sideways off the
+    arc the filter checked. The spec's ``accel_max`` is taken as that grip when the robot's
+    own limits exceed it (``v_max omega_max > accel_max``: a full-speed full-rate turn asks
+    more than the robot can exert; the BARN Jackal rectangle's 2 m/s x 4 rad/s = 8 m/s^2
+    against its 4.9 m/s^2 traction cap, issue 17); a robot within it (the cylinder's
+    0.45 <= 0.5, the snake's 0.19 <= 0.2 m/s^2) is not bounded here. The budget leaves the
+    braking the filter assumes along the arc its share: ``sqrt(accel_max^2 - a_brake^2)``
+    (``accel_max`` when ``a_brake`` leaves none: such a spec's braking along a turn is not
+    modelled).
+    """
+    a, b = spec.accel_max, spec.a_brake
+    if spec.v_max * spec.omega_max <= a:
+        return None
+    return math.sqrt(a * a - b * b) if b < a else a
+
+
+def grip_limit(spec: RobotSpec, v: float) -> float:
+    """Largest |omega| [rad/s] of the lateral budget at speed ``v`` [m/s] (omega_max if none).
+
+    Measured on the BARN Jackal rectangle with ``Controller(robot, method)`` alone (train
+    worlds 1, 31, ..., 271, solvers/jackal_contacts.py): without the bound, every one of 16
+    contacts came after the body skidded 0.33-0.84 m/s sideways (2 m/s at 4 rad/s) and hit a
+    point seen within 2 cm with its outer flank.
+    """
+    budget = lateral_budget(spec)
+    speed = -v if v < 0 else max(0.0, v)
+    if budget is None or speed * spec.omega_max <= budget:
+        return spec.omega_max
+    return budget / speed
 
 
 def follow_speed(spec: RobotSpec, window: Window) -> float:
@@ -125,7 +180,7 @@ def turn_clip(spec: RobotSpec, window: Window, v: float, omega: float) -> float:
     ``|omega| <= v / r_min``; when that interval misses the window (the robot is still turning
     faster than it may at the new speed), the window wins and the value nearest to it is taken.
     """
-    lim = spec.turn_limit(v)
+    lim = min(spec.turn_limit(v), grip_limit(spec, v))
     w = min(max(omega, -lim), lim)
     return float(min(max(w, window.w_lo), window.w_hi))
 
@@ -161,6 +216,24 @@ def receding(v: Any, omega: Any, points: np.ndarray, spec: RobotSpec) -> Mask:
     end = ((px - x[..., None]) * np.cos(th)[..., None]
            + (py - y[..., None]) * np.sin(th)[..., None] <= 1e-12).all(axis=1)
     return np.asarray((~moving | (start & end & (np.abs(th) <= np.pi))).reshape(v.shape))
+
+
+def continuation(spec: RobotSpec, window: Window, v: float, omega: float) -> tuple[float, float]:
+    """The braking along the same arc the filter certified: (v - a_brake T, same curvature).
+
+    The command of the last period was safe with one period then braking at ``a_brake``
+    along its arc; from the measured (v [m/s], omega [rad/s]) one period of braking at
+    ``a_brake`` keeps the curvature ``omega / v`` and stays on that certified path (its
+    stopping path ends ``a_brake T^2 / 2`` short of the old one), so it is safe again up to
+    the plant's error, and within the grip the filter assumed. A regular grid rarely holds it.
+    In the window (turn limit inside it, :func:`turn_clip`); standing still from rest.
+    """
+    if v == 0.0:
+        return float(min(max(0.0, window.v_lo), window.v_hi)), turn_clip(spec, window, 0.0, 0.0)
+    step = spec.a_brake * spec.period
+    vc = max(v - step, 0.0) if v > 0 else min(v + step, 0.0)
+    vc = float(min(max(vc, window.v_lo), window.v_hi))
+    return vc, turn_clip(spec, window, vc, omega * vc / v)
 
 
 @dataclass(frozen=True)
@@ -259,7 +332,8 @@ class SafetyFilter:
         return np.asarray(self.footprint.arc_distance(v, omega, points, cap))
 
     def safe(self, v: Any, omega: Any, points: np.ndarray, free: Any = None,
-             corridor: Corridor | None = None, inside: np.ndarray | None = None) -> Mask:
+             corridor: Corridor | None = None, inside: np.ndarray | None = None,
+             speed: float | None = None) -> Mask:
         """The rule on commands (K,): stopping distance within the free arc, turn followable.
 
         Args:
@@ -271,6 +345,8 @@ class SafetyFilter:
             corridor: the robot's past path (backward commands must stay near it);
                 ``None``: no backward command is safe.
             inside: :meth:`intruders` of ``points`` if known, else computed.
+            speed: the measured speed [m/s], for the grip of the period's speed change
+                (:func:`follows_turn`); ``None``: not checked.
 
         Returns:
             Boolean mask of the broadcast shape of ``v`` and ``omega``.
@@ -284,7 +360,7 @@ class SafetyFilter:
             free = self.free(v, omega, points)
         stop = stopping_distance(v, self.spec)
         ok = np.asarray(free, float) + SAFETY_SLACK >= stop
-        ok &= follows_turn(v, omega, self.spec)
+        ok &= follows_turn(v, omega, self.spec, speed)
         if not self.is_disc:
             ok &= self._turn_in_place_ok(v, omega, points, inside)
         if (v < 0).any():
@@ -341,14 +417,15 @@ class SafetyFilter:
         if not self.is_disc:
             return self._admissible_outline(cands)
         inside = self.intruders(pts)
+        speed = cands.situation.v
         if inside.shape[0]:
-            return self.safe(v, omega, pts, corridor=corridor, inside=inside)
+            return self.safe(v, omega, pts, corridor=corridor, inside=inside, speed=speed)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
         if far.any():
             free = free.copy()
             free[far] = self.free(v[far], omega[far], pts)
-        return self.safe(v, omega, pts, free, corridor, inside)
+        return self.safe(v, omega, pts, free, corridor, inside, speed)
 
     def _admissible_outline(self, cands: Candidates) -> Mask:
         """:meth:`admissible` for a non-disc footprint.
@@ -359,24 +436,57 @@ class SafetyFilter:
         v, omega = cands.v, cands.omega
         pts = cands.situation.points
         inside = self.intruders(pts)
-        corridor = cands.situation.corridor
+        corridor, speed = cands.situation.corridor, cands.situation.v
         if cands.situation.footprint != self.footprint or inside.shape[0]:
-            return self.safe(v, omega, pts, corridor=corridor, inside=inside)
+            return self.safe(v, omega, pts, corridor=corridor, inside=inside, speed=speed)
         free = cands.distance
         far = stopping_distance(v, self.spec) >= cands.situation.sensing_range
         if far.any():
             free = free.copy()
             free[far] = self.free(v[far], omega[far], pts)
-        return self.safe(v, omega, pts, free, corridor, inside)
+        return self.safe(v, omega, pts, free, corridor, inside, speed)
 
     def project(self, window: Window, v: float, omega: float) -> tuple[float, float]:
         """(v, omega) inside the window, the turn limit applied inside it (:func:`turn_clip`)."""
         vc = float(min(max(v, window.v_lo), window.v_hi))
         return vc, turn_clip(self.spec, window, vc, omega)
 
+    def braking_filter(self) -> SafetyFilter:
+        """The filter :meth:`brake` checks a non-disc outline with: half its margin.
+
+        The command of the last period was admitted with the whole margin, so braking along
+        its arc (:func:`continuation`) stays admissible against half of it after the plant
+        leaves the arc by less than the other half. Checked with the whole margin, a point the
+        certified sweep passed by a millimetre lies in the next period's sweep after any such
+        deviation (the Jackal rectangle at 2 m/s: 1.6 mm sideways per period), nothing in the
+        window is admissible and the unsafe fallback drives the bare outline into it (issue 17,
+        BARN train worlds). A disc (its recovery rule keeps the current clearance) keeps its
+        margin.
+        """
+        if self.is_disc or self.margin <= 0:
+            return self
+        assert self.footprint is not None
+        half = BRAKE_MARGIN_SHARE * self.margin
+        return dataclasses.replace(self, footprint=self.footprint.inflated(-half),
+                                   margin=self.margin - half,
+                                   standoff=max(0.0, self.standoff - half))
+
     def brake(self, points: np.ndarray, window: Window, prefer: float,
               extra: Callable[[np.ndarray, np.ndarray], Mask] | None = None,
-              corridor: Corridor | None = None) -> tuple[float, float, bool]:
+              corridor: Corridor | None = None,
+              measured: tuple[float, float] | None = None) -> tuple[float, float, bool]:
+        """The best braking command of the window (:meth:`braking_filter`'s, with ``measured``).
+
+        :meth:`brake_with` of :meth:`braking_filter` when the measured velocity is given (the
+        controller's cycle), else of this filter.
+        """
+        filt = self if measured is None else self.braking_filter()
+        return filt.brake_with(points, window, prefer, extra, corridor, measured)
+
+    def brake_with(self, points: np.ndarray, window: Window, prefer: float,
+                   extra: Callable[[np.ndarray, np.ndarray], Mask] | None = None,
+                   corridor: Corridor | None = None,
+                   measured: tuple[float, float] | None = None) -> tuple[float, float, bool]:
         """The best braking command of the window, chosen exactly.
 
         Among the commands of a :attr:`shape` grid over the window (plus ``(v_lo, prefer)``
@@ -394,6 +504,9 @@ class SafetyFilter:
             prefer: the turn rate [rad/s] wanted (e.g. toward the freest direction).
             extra: a further condition on (v, omega) arrays (a peer's recovery rule).
             corridor: the robot's past path, for backward commands (:meth:`safe`).
+            measured: the measured (v [m/s], omega [rad/s]): the grip of the period's speed
+                change is checked from it and, for a non-disc outline, the grid also holds
+                its braking along the same arc (:func:`continuation`); ``None``: neither.
 
         Returns:
             (v [m/s], omega [rad/s], safe).
@@ -405,24 +518,28 @@ class SafetyFilter:
         if not self.is_disc:
             v0 = float(min(max(0.0, window.v_lo), window.v_hi))
             extra_v, extra_w = (window.v_lo, v0), (pw, turn_clip(spec, window, v0, 0.0))
+            if measured is not None:
+                cv, cw = continuation(spec, window, *measured)
+                extra_v, extra_w = (*extra_v, cv), (*extra_w, cw)
+        speed = None if measured is None else float(measured[0])
         v, w = window.grid(max(int(self.shape[0]), 2), max(int(self.shape[1]), 2),
                            extra_v, extra_w)
-        follow = follows_turn(v, w, spec)
+        follow = follows_turn(v, w, spec, speed)
         free = self.free(v, w, points)
         stop = stopping_distance(v, spec)
         margin = free - stop
         if (v < 0).any():  # never back into space the robot has no record of
             margin = np.where(self.behind_ok(v, w, stop, corridor), margin, -np.inf)
-        safe = self.safe(v, w, points, free, corridor)
+        safe = self.safe(v, w, points, free, corridor, speed=speed)
         if extra is not None:
             safe &= extra(v, w)
-        speed = np.where(v < 0, -v, v)
+        vabs = np.where(v < 0, -v, v)
         if safe.any():
-            key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, speed, np.inf)))
+            key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, vabs, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
         turn = np.abs(w - prefer) if self.is_disc else np.abs(w)
-        j = int(np.lexsort((turn, speed, -margin, ~follow))[0])
+        j = int(np.lexsort((turn, vabs, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
 
 
