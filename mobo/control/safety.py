@@ -25,6 +25,13 @@ outline backs up under the same rule: its exact backward sweep
 against every known point (the closed loop's obstacle memory holds what the laser saw before
 it fell into the blind sector behind) and the reference point on the trail corridor.
 
+A robot whose own limits ask more than its grip (``v_max omega_max > accel_max``, e.g. the
+BARN Jackal rectangle's 2 m/s x 4 rad/s against its 4.9 m/s^2 traction cap) follows an arc only
+within that grip (:func:`follows_turn`, :func:`lateral_budget`): beyond it the body skids
+sideways off the arc the rule checked. A non-disc outline's braking command (the
+controller's cycle) is checked with half its margin and may brake along the measured arc
+(:meth:`SafetyFilter.braking_filter`, :func:`continuation`).
+
 :class:`SafetyFilter` applies the rule: :meth:`SafetyFilter.admissible` masks candidates (every
 method and back end selects among those), :meth:`SafetyFilter.project` puts a command in the
 dynamic window with the turn limit applied inside it, and :meth:`SafetyFilter.brake` is the
