@@ -147,3 +147,18 @@ def test_brake_survives_a_millimetre_deviation_of_the_certified_sweep() -> None:
     assert filt.braking_filter().safe(*one, shifted, speed=v0)[0]
     assert filt.brake(shifted, win, 0.0, measured=(v0, w0))[2]
     assert filt.braking_filter().margin == pytest.approx(margin * (1 - BRAKE_MARGIN_SHARE))
+
+
+@pytest.mark.parametrize("v", [0.0, 1.3877787807814458e-18, -2.7755575615628914e-17])
+def test_float_residue_speed_turns_in_place_and_is_checked(v: float) -> None:
+    """The recorded defect (world 106): (1.4e-18 m/s, -1.25 rad/s) 2 mm from the flank is refused.
+
+    A point 2 mm beside the left flank's rear half: a clockwise spin swings that flank into it
+    (14.6 mm over its stopping angle); a float residue of the window's edge is no exemption.
+    """
+    fp = RECT.inflated(0.02)
+    filt = SafetyFilter(dataclasses.replace(JACKAL, radius=fp.circumradius), fp, margin=0.02)
+    p = np.array([[-0.156, 0.165 + 0.002]])
+    assert not filt.safe(np.array([v]), np.array([-1.25]), p)[0]
+    if v >= 0:  # standing is safe (a backward residue needs a corridor, as any backing)
+        assert filt.safe(np.array([v]), np.array([0.0]), p)[0]

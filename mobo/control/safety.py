@@ -75,6 +75,11 @@ ZONE_SLACK = 1e-9
 RECOVERY_SLACK = 1e-9
 #: Slack [rad/s] of the turn-limit test ``|omega| r_min <= v``.
 TURN_SLACK = 1e-12
+#: Speed [m/s] at or below which a turning command is a turn in place for a non-disc outline:
+#: the window's edge ``v - accel_max T`` leaves float residues (1.4e-18, -2.8e-17 m/s) whose
+#: arcs have no stopping path to check while the outline rotates at omega (two contacts of the
+#: Jackal rectangle, BARN train worlds 106 and 181: spins 2 mm from a seen cylinder admitted).
+SPIN_SPEED = 1e-9
 #: Share of a non-disc outline's safety margin its braking command may use
 #: (:meth:`SafetyFilter.braking_filter`).
 BRAKE_MARGIN_SHARE = 0.5
@@ -396,7 +401,7 @@ class SafetyFilter:
         While points lie inside the margin the recovery outline turns (:meth:`recovery_outline`).
         """
         ok = np.ones(v.shape, bool)
-        spin = (v == 0.0) & (omega != 0.0)
+        spin = (np.abs(v) <= SPIN_SPEED) & (omega != 0.0)
         if spin.any():
             assert self.footprint is not None
             fp = self.recovery_outline(inside) if inside.shape[0] else self.footprint
