@@ -163,9 +163,9 @@ def grip_limit(spec: RobotSpec, v: float) -> float:
     """Largest |omega| [rad/s] of the lateral budget at speed ``v`` [m/s] (omega_max if none).
 
     Measured on the BARN Jackal rectangle with ``Controller(robot, method)`` alone (train
-    worlds 1, 31, ..., 271, solvers/jackal_contacts.py): without the bound, every one of 16
-    contacts came after the body skidded 0.33-0.84 m/s sideways (2 m/s at 4 rad/s) and hit a
-    point seen within 2 cm with its outer flank.
+    worlds 1, 31, ..., 271 and 16, 46, ..., 286, solvers/jackal_contacts.py): without the
+    bound, every one of 36 contact episodes of 160 came after the body skidded 0.31-0.84 m/s
+    sideways (turns of up to 4 rad/s at 1.1-2 m/s) into a point seen within 2 cm.
     """
     budget = lateral_budget(spec)
     speed = -v if v < 0 else max(0.0, v)
