@@ -22,6 +22,7 @@ from mobo.control.backends import BACKENDS
 from mobo.control.backends.base import Backend, BackendResult, Problem, exact_select, score
 from mobo.control.behaviours.base import Behaviour
 from mobo.control.body import SeenPoints
+from mobo.control.detour import half_width
 from mobo.control.engine import Engine, EngineSettings
 from mobo.control.faults import FaultModel, survivors
 from mobo.control.footprint import Footprint
@@ -412,13 +413,16 @@ class Controller:
         With a recovery (``v_min < 0``) the trail observes ``obs`` as :meth:`step` does and
         ``cmd``, the command really sent, becomes :attr:`previous`, so the trail holds only
         the path really driven (a missed period would join two poses by a chord never
-        driven). Without a recovery nothing is kept.
+        driven). The command's status counts toward the back-out trigger as one of
+        :meth:`step`'s would (blocked or stuck under the other controller too). Without a
+        recovery nothing is kept.
         """
         if self.recovery is None:
             return
         self.recovery.observe(number("v", obs.v), number("omega", obs.omega),
                               _as_pose(obs.pose), self._prev[0])
         self.previous = (cmd.v, cmd.omega)
+        self.recovery.record(cmd.status)
 
     @property
     def previous(self) -> tuple[float, float]:
@@ -458,6 +462,9 @@ class Controller:
         v, omega = number("v", obs.v), number("omega", obs.omega)
         corridor = None if self.recovery is None else self.recovery.observe(
             v, omega, _as_pose(obs.pose), self._prev[0])
+        if self.recovery is not None:  # a detour after a back-out (mobo.control.detour)
+            goal = self.recovery.target(goal, pts, half_width(self.geometry_spec.radius,
+                                                              self.footprint))
         lag = self.robot.lag(self._prev[0])  # dead_time, or turn_lag at the command's speed
         if lag > 0:
             pts, goal, vel = _predict_moving(pts, goal, vel, self._prev, lag)

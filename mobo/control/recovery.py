@@ -20,16 +20,21 @@ odometry positions. The rule (docs/formulation.md, "Recovery"):
    backing, when no backward command of a window reaching 0 is admissible (the trail ends, a
    remembered point blocks it), or when backing out itself makes no progress for ``after``
    seconds, the normal decision resumes; the trigger's clocks start again from zero.
+4. **Turn away** (optional, :attr:`RecoverySettings.detour`): after a back-out, a detour
+   point off the dead end stands in for the goal as the heading target for a while
+   (:mod:`mobo.control.detour`).
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mobo.control.detour import Detour, DetourSettings
 from mobo.control.geometry import arc_pose
 from mobo.control.trail import Corridor, Trail
 from mobo.types import Pose, Status, positive
@@ -53,6 +58,9 @@ class RecoverySettings:
         tolerance: how far [m] the reference point may leave the trail while backing up.
         enabled: back out at all (``False``: the trail still admits backward commands the
             decision method chooses, but there is no backing-out manoeuvre).
+        detour: turn away from the dead end after a back-out
+            (:class:`~mobo.control.detour.DetourSettings` or a dict of its fields; ``None``:
+            the goal stays the heading target).
 
     """
 
@@ -65,12 +73,14 @@ class RecoverySettings:
     length: float = 3.0
     tolerance: float = 0.05
     enabled: bool = True
+    detour: DetourSettings | dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("after", "progress", "distance", "lookahead", "slow_cost", "spacing",
                      "length", "tolerance"):
             object.__setattr__(self, name, positive(f"recovery.{name}", getattr(self, name)))
         object.__setattr__(self, "enabled", bool(self.enabled))
+        object.__setattr__(self, "detour", DetourSettings.of(self.detour))
 
 
 @dataclass
@@ -90,10 +100,13 @@ class Recovery:
     _blocked: int = field(init=False, default=0)
     _posed: bool = field(init=False, default=False)
     _backing_from: tuple[float, float] | None = field(init=False, default=None)
+    detour: Detour | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         st = self.settings
         self.trail = Trail(st.spacing, st.length, st.tolerance)
+        if isinstance(st.detour, DetourSettings):
+            self.detour = Detour(st.detour)
         self._history = deque(maxlen=max(1, int(round(st.after / self.period))) + 1)
         self.reset()
 
@@ -102,6 +115,8 @@ class Recovery:
         self.trail.reset()
         self._posed = False
         self._restart()
+        if self.detour is not None:
+            self.detour.reset()
 
     def _restart(self) -> None:
         """Start the trigger's clocks again (after a back-out or at reset)."""
@@ -166,10 +181,29 @@ class Recovery:
             x, y, _ = self.trail.pose
             self._backing_from = (x, y)
             self._history.clear()  # the no-progress clock of the manoeuvre itself
+            if self.detour is not None:
+                self.detour.close(self._backing_from)
 
     def give_up(self) -> None:
         """No backward command is admissible: stop backing out and re-plan."""
         self._restart()
+
+    def target(self, goal: NDArray[np.float64], points: NDArray[np.float64],
+               half: float) -> NDArray[np.float64]:
+        """The heading target (2,) [m, robot frame]: ``goal``, or a detour point after a back-out.
+
+        Args:
+            goal: the goal (2,) [m] in the robot frame.
+            points: this cycle's obstacle points (N, 2) [m] in the robot frame.
+            half: the half width [m] of the robot's straight sweep
+                (:func:`mobo.control.detour.half_width`).
+
+        Returns:
+            ``goal`` itself (the same array) without a detour rule or an active detour.
+        """
+        if self.detour is None or self.backing:
+            return goal
+        return self.detour.target(goal, points, self.trail.pose, self.trail.travelled, half)
 
     def _stalled(self) -> bool:
         """Whether every position of the history lies within ``progress`` of the oldest."""

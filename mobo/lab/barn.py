@@ -478,8 +478,10 @@ class RecoveryController:
     keeps its trail through the periods the bare one steers (:meth:`_follow`): its
     :class:`~mobo.control.recovery.Recovery` observes every period and its ``previous`` is
     the command really sent, so the trail holds only the path really driven forward (a
-    period missed would join two poses by a chord the robot never drove). The bare
-    controller itself is forward-only (:func:`barn_controller`).
+    period missed would join two poses by a chord the robot never drove), and the bare one's
+    statuses count toward its back-out trigger (``Controller.follow``): wedged with a reading
+    inside the margin, the bare controller (forward-only, :func:`barn_controller`) can only
+    stand, so the main one backs out, and steers while it does (its filter, its trail).
 
     Args:
         controller: the main controller (its ``geometry_spec`` or ``robot`` gives the inflated
@@ -509,14 +511,18 @@ class RecoveryController:
         self.recoveries = 0
 
     def step(self, obs: Observation) -> Command:
-        """Step the recovery controller if a point is inside the inflated outline, else the main."""
+        """Step the recovery controller if a point is inside the inflated outline, else the main.
+
+        The main controller steers while it backs out, whatever is inside its outline.
+        """
         pts = np.asarray(obs.points, float).reshape(-1, 2)
         if self.footprint is not None:
             inside = len(pts) > 0 and bool(self.footprint.contains(pts).any())
         else:
             inside = len(pts) > 0 and float(np.min(np.einsum("ij,ij->i", pts, pts))) < \
                 self._inflated ** 2
-        if inside:
+        rec = getattr(self.controller, "recovery", None)
+        if inside and not (rec is not None and rec.backing):
             self.recoveries += 1
             cmd = self.recovery.step(obs)
             self._follow(obs, cmd)

@@ -445,12 +445,17 @@ BARN_JACKAL = register(Preset(
 _BARN_MEMORY = {"duration": 30.0, "cell": 0.05, "max_points": 400, "max_range": 2.0,
                 "keep_radius": 1.5, "clear_width": 0.01, "clear_margin": 0.05}
 
+#: The rectangle's turn-away rule after a back-out (notes in ``barn-jackal-rect``).
+_BARN_DETOUR = {"radius": 0.4, "reach": 1.5, "free": 1.0, "distance": 1.0,
+                "spread": math.radians(135.0), "headings": 55, "keep": 4}
+
 BARN_JACKAL_RECT = register(Preset(
     name="barn-jackal-rect",
     description="the BARN benchmark on the Jackal's 0.42 m x 0.33 m rectangle at its 2 m/s "
                 "with the challenge's laser (docs/barn.md, 'The Jackal')",
     behaviours=BARN_JACKAL.behaviours,
-    controller={"sensing_range": 3.0, "safety_margin": 0.03, "budget": None},
+    controller={"sensing_range": 3.0, "safety_margin": 0.03, "budget": None,
+                "recovery": {"detour": _BARN_DETOUR}},
     plant_params=JACKAL_RECT,
     spec={"brake_max": 2.0, "accel_max": 4.9, "v_min": -0.4},
     sensor={"fov": math.radians(270.0), "beams": 720, "max_range": 30.0, "sigma": 0.001},
@@ -468,6 +473,22 @@ BARN_JACKAL_RECT = register(Preset(
             "(each edge moved out), as barn-jackal's 3 cm around its disc; kept at 3 cm with "
             "the window's 4.9 m/s^2 traction cap (which would derive 2 cm)",
         "controller.budget": "no wall-clock budget: the same seed gives the same episode",
+        "controller.recovery.detour.radius": "0.4 m around where a back-out began is closed "
+            "(mobo.control.detour: the heading target turns away from it until the way to "
+            "the goal passes no closed place): train A (i % 6 != 0, i % 5 == 1), reactive IWGP, "
+            "seed 0: 0.4 m 46/50, 0.6 m 47/50 but train B 44/50 against 46/50 with 0.4 m "
+            "(docs/results_barn.md, 'Turning away')",
+        "controller.recovery.detour.reach": "1.5 m: the laser sees far, but a detour is a "
+            "local escape; its point lies halfway along the free length (a point at the "
+            "first obstacle wedged the robot against it, train world 193)",
+        "controller.recovery.detour.free": "1.0 m of straight free strip makes a heading "
+            "eligible by its bearing (about one back-out distance and a half)",
+        "controller.recovery.detour.distance": "a new detour point every 1 m of path while the "
+            "way to the goal is still closed",
+        "controller.recovery.detour.spread": "the laser's 270 deg field of view",
+        "controller.recovery.detour.headings": "5 deg steps over the 270 deg",
+        "controller.recovery.detour.keep": "the last 4 dead ends (a pocket is often closed "
+            "by two or three back-outs)",
         "plant_params.length": "the Jackal's footprint 0.42 x 0.33 m: the challenge's "
             "costmap_common_params.yaml; the controller plans the rectangle itself "
             "(mobo.lab.barn.planning_footprint: Controller(footprint=Polygon.rectangle(...)); "
