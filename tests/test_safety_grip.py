@@ -14,10 +14,12 @@ from mobo.control.footprint import Polygon
 from mobo.control.safety import (
     BRAKE_MARGIN_SHARE,
     SafetyFilter,
+    alpha_limited,
     continuation,
     follows_turn,
     grip_limit,
     lateral_budget,
+    stopping_angle,
     stopping_distance,
 )
 from mobo.control.window import Window
@@ -162,3 +164,30 @@ def test_float_residue_speed_turns_in_place_and_is_checked(v: float) -> None:
     assert not filt.safe(np.array([v]), np.array([-1.25]), p)[0]
     if v >= 0:  # standing is safe (a backward residue needs a corridor, as any backing)
         assert filt.safe(np.array([v]), np.array([0.0]), p)[0]
+
+
+@pytest.mark.parametrize(("turn", "admitted"), [(0.3, False), (0.5, True)])
+def test_near_spin_arc_checks_its_whole_stopping_rotation(turn: float, admitted: bool) -> None:
+    """(0.046 m/s, -3.66 rad/s) (train world 193): its arc rotates 0.23 rad, the plant 0.45.
+
+    A point 2 % inside the front-right corner's circle, ``turn`` rad clockwise of it: the arc
+    alone has room (free arc >= stopping distance) either way; refused when the stopping
+    rotation reaches the point (0.3 rad), admitted when it stops short of it (0.5 rad).
+    """
+    fp = RECT.inflated(0.02)
+    filt = SafetyFilter(dataclasses.replace(JACKAL, radius=fp.circumradius), fp, margin=0.02)
+    v, w = np.array([0.046]), np.array([-3.66])
+    assert alpha_limited(v, w, JACKAL)[0]
+    corner = np.array([0.23, -0.185])
+    r, a = 0.98 * math.hypot(*corner), math.atan2(corner[1], corner[0]) - turn
+    p = np.array([[r * math.cos(a), r * math.sin(a)]])
+    assert filt.free(v, w, p)[0] >= stopping_distance(v, JACKAL)[0]
+    assert (fp.turn_angle(-1.0, p) >= stopping_angle(w, JACKAL)[0]) == admitted
+    assert filt.safe(v, w, p)[0] == admitted
+
+
+def test_alpha_limited_is_where_curvature_braking_outruns_alpha_max() -> None:
+    """|omega| a_brake > |v| alpha_max: near-spins yes, fast arcs and spins-free straights no."""
+    v = np.array([0.046, 1.0, 0.3, 0.3, 0.0])
+    w = np.array([-3.66, 1.0, 3.0, 4.0, 0.0])
+    assert alpha_limited(v, w, JACKAL).tolist() == [True, False, False, True, False]

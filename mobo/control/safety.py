@@ -104,6 +104,22 @@ def stopping_angle(omega: Any, spec: RobotSpec) -> NDArray[np.float64]:
     return np.asarray(w * spec.period + w * w / (2.0 * spec.alpha_max))
 
 
+def alpha_limited(v: Any, omega: Any, spec: RobotSpec) -> Mask:
+    """Arcs whose stopping rotation the turn rate's braking, not the arc, sets.
+
+    Braking along the arc keeps its curvature ``omega / v``, so the turn rate must fall at
+    ``|omega / v| a_brake``; where that exceeds ``alpha_max`` (``|omega| a_brake > |v|
+    alpha_max``) the robot rotates more than the arc says: the rotation of its stop is
+    :func:`stopping_angle` (``|omega| T + omega^2 / (2 alpha_max)``), not ``|omega / v|``
+    times :func:`stopping_distance`. For a disc rotation sweeps nothing; a rectangle's corners
+    swing out. Measured on the BARN Jackal rectangle (train worlds 193 and 273): the arc
+    (0.046 m/s, -3.66 rad/s) admitted at 1.7 cm from a cylinder rotated 0.45 rad where its
+    arc said 0.23, and a corner hit it.
+    """
+    v, omega = np.broadcast_arrays(np.asarray(v, float), np.asarray(omega, float))
+    return np.asarray(np.abs(omega) * spec.a_brake > np.abs(v) * spec.alpha_max)
+
+
 def free_length(v: Any, omega: Any, points: np.ndarray, radius: float,
                 spec: RobotSpec) -> NDArray[np.float64]:
     """Exact free arc [m] of a disc of ``radius`` [m], capped above ``v_max``'s stopping distance.
@@ -398,10 +414,13 @@ class SafetyFilter:
                           inside: np.ndarray) -> Mask:
         """Turns on the spot of a non-disc outline: the rotation and its braking stay short.
 
-        While points lie inside the margin the recovery outline turns (:meth:`recovery_outline`).
+        Also near-spin arcs whose rotation the turn rate's braking limits
+        (:func:`alpha_limited`): besides their arc, their whole stopping rotation is checked as
+        a turn in place. While points lie inside the margin the recovery outline turns
+        (:meth:`recovery_outline`).
         """
         ok = np.ones(v.shape, bool)
-        spin = (np.abs(v) <= SPIN_SPEED) & (omega != 0.0)
+        spin = ((np.abs(v) <= SPIN_SPEED) | alpha_limited(v, omega, self.spec)) & (omega != 0.0)
         if spin.any():
             assert self.footprint is not None
             fp = self.recovery_outline(inside) if inside.shape[0] else self.footprint
