@@ -191,3 +191,20 @@ def test_alpha_limited_is_where_curvature_braking_outruns_alpha_max() -> None:
     v = np.array([0.046, 1.0, 0.3, 0.3, 0.0])
     w = np.array([-3.66, 1.0, 3.0, 4.0, 0.0])
     assert alpha_limited(v, w, JACKAL).tolist() == [True, False, False, True, False]
+
+
+def test_unsafe_brake_of_an_outline_stays_on_the_certified_arc() -> None:
+    """Nothing admissible at 1.49 m/s turning: the brake is the continuation, not a straight.
+
+    Train world 43 (guided): with every command of the window refused the old fallback took
+    the slowest turn (straight on) off the arc the last period certified and hit a cylinder.
+    """
+    fp = RECT.inflated(0.02)
+    filt = SafetyFilter(dataclasses.replace(JACKAL, radius=fp.circumradius), fp, margin=0.02)
+    v0, w0 = 1.491, -1.833
+    win = Window.around(JACKAL, v0, w0)
+    wall = np.column_stack((np.full(41, 0.30), np.linspace(-1.0, 1.0, 41)))  # 30 cm ahead
+    v, w, safe = filt.brake(wall, win, 0.0, measured=(v0, w0))
+    assert not safe
+    assert (v, w) == continuation(JACKAL, win, v0, w0)
+    assert w != 0.0

@@ -526,8 +526,10 @@ class SafetyFilter:
         turn with the largest free arc beyond its stopping distance. A non-disc outline sweeps
         new space turning in place, so for it the grid also holds the window's speed and turn
         rate nearest (0, 0) (standing still is always safe, and a regular grid rarely holds
-        omega = 0), and the unsafe fallback takes the slowest turn, not the one nearest
-        ``prefer``.
+        omega = 0), and its unsafe fallback is the braking along the arc the last period
+        certified (:func:`continuation`, with ``measured``; a straight or slower turn leaves
+        that arc: BARN train world 43 guided hit a cylinder braking straight off a 1.5 m/s
+        turn), else the slowest turn, not the one nearest ``prefer``.
 
         Args:
             points: known obstacle points (M, 2) in the robot frame [m].
@@ -569,6 +571,9 @@ class SafetyFilter:
             key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, vabs, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
+        if not self.is_disc and measured is not None:  # stay on the arc last certified
+            cv, cw = continuation(spec, window, *measured)
+            return cv, cw, False
         turn = np.abs(w - prefer) if self.is_disc else np.abs(w)
         j = int(np.lexsort((turn, vabs, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
