@@ -514,6 +514,26 @@ class SafetyFilter:
         filt = self if measured is None else self.braking_filter()
         return filt.brake_with(points, window, prefer, extra, corridor, measured)
 
+    def _brake_extras(self, window: Window, prefer: float,
+                      measured: tuple[float, float] | None
+                      ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The commands (speeds, turn rates) :meth:`brake_with` adds to its regular grid.
+
+        ``(v_lo, prefer)`` with the turn limit applied; for a non-disc outline also the
+        window's command nearest (0, 0) and, with ``measured``, its :func:`continuation`.
+        """
+        spec = self.spec
+        pw = turn_clip(spec, window, window.v_lo, prefer)
+        if self.is_disc:
+            return (window.v_lo,), (pw,)
+        v0 = float(min(max(0.0, window.v_lo), window.v_hi))
+        extra_v: tuple[float, ...] = (window.v_lo, v0)
+        extra_w: tuple[float, ...] = (pw, turn_clip(spec, window, v0, 0.0))
+        if measured is not None:
+            cv, cw = continuation(spec, window, *measured)
+            extra_v, extra_w = (*extra_v, cv), (*extra_w, cw)
+        return extra_v, extra_w
+
     def brake_with(self, points: np.ndarray, window: Window, prefer: float,
                    extra: Callable[[np.ndarray, np.ndarray], Mask] | None = None,
                    corridor: Corridor | None = None,
@@ -545,18 +565,9 @@ class SafetyFilter:
             (v [m/s], omega [rad/s], safe).
         """
         spec = self.spec
-        pw = turn_clip(spec, window, window.v_lo, prefer)
-        extra_v: tuple[float, ...] = (window.v_lo,)
-        extra_w: tuple[float, ...] = (pw,)
-        if not self.is_disc:
-            v0 = float(min(max(0.0, window.v_lo), window.v_hi))
-            extra_v, extra_w = (window.v_lo, v0), (pw, turn_clip(spec, window, v0, 0.0))
-            if measured is not None:
-                cv, cw = continuation(spec, window, *measured)
-                extra_v, extra_w = (*extra_v, cv), (*extra_w, cw)
         speed = None if measured is None else float(measured[0])
         v, w = window.grid(max(int(self.shape[0]), 2), max(int(self.shape[1]), 2),
-                           extra_v, extra_w)
+                           *self._brake_extras(window, prefer, measured))
         follow = follows_turn(v, w, spec, speed)
         free = self.free(v, w, points)
         stop = stopping_distance(v, spec)
