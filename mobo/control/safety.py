@@ -515,12 +515,12 @@ class SafetyFilter:
         return filt.brake_with(points, window, prefer, extra, corridor, measured)
 
     def _brake_extras(self, window: Window, prefer: float,
-                      measured: tuple[float, float] | None
+                      cont: tuple[float, float] | None
                       ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The commands (speeds, turn rates) :meth:`brake_with` adds to its regular grid.
 
         ``(v_lo, prefer)`` with the turn limit applied; for a non-disc outline also the
-        window's command nearest (0, 0) and, with ``measured``, its :func:`continuation`.
+        window's command nearest (0, 0) and the :func:`continuation` ``cont`` if given.
         """
         spec = self.spec
         pw = turn_clip(spec, window, window.v_lo, prefer)
@@ -529,9 +529,8 @@ class SafetyFilter:
         v0 = float(min(max(0.0, window.v_lo), window.v_hi))
         extra_v: tuple[float, ...] = (window.v_lo, v0)
         extra_w: tuple[float, ...] = (pw, turn_clip(spec, window, v0, 0.0))
-        if measured is not None:
-            cv, cw = continuation(spec, window, *measured)
-            extra_v, extra_w = (*extra_v, cv), (*extra_w, cw)
+        if cont is not None:
+            extra_v, extra_w = (*extra_v, cont[0]), (*extra_w, cont[1])
         return extra_v, extra_w
 
     def brake_with(self, points: np.ndarray, window: Window, prefer: float,
@@ -566,8 +565,10 @@ class SafetyFilter:
         """
         spec = self.spec
         speed = None if measured is None else float(measured[0])
+        cont = None if self.is_disc or measured is None else continuation(spec, window,
+                                                                          *measured)
         v, w = window.grid(max(int(self.shape[0]), 2), max(int(self.shape[1]), 2),
-                           *self._brake_extras(window, prefer, measured))
+                           *self._brake_extras(window, prefer, cont))
         follow = follows_turn(v, w, spec, speed)
         free = self.free(v, w, points)
         stop = stopping_distance(v, spec)
@@ -582,9 +583,8 @@ class SafetyFilter:
             key = np.lexsort((np.abs(w - prefer), ~follow, np.where(safe, vabs, np.inf)))
             j = int(key[0])
             return float(v[j]), float(w[j]), True
-        if not self.is_disc and measured is not None:  # stay on the arc last certified
-            cv, cw = continuation(spec, window, *measured)
-            return cv, cw, False
+        if cont is not None:  # stay on the arc last certified
+            return cont[0], cont[1], False
         turn = np.abs(w - prefer) if self.is_disc else np.abs(w)
         j = int(np.lexsort((turn, vabs, -margin, ~follow))[0])
         return float(v[j]), float(w[j]), False
